@@ -1,0 +1,1 @@
+"""The paper's kinematic calibration: poses, capture, constraints, observability, solver, report."""

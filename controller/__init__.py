@@ -1,0 +1,1 @@
+"""Onboard software: ball measurement from images, velocity estimation, visual servo law."""

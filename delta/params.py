@@ -1,0 +1,220 @@
+"""The Delta robot's kinematic parameter set (paper Fig. 2, Table 1).
+
+All values are SI: lengths in m, angles in rad. Each field is a per-leg array of
+shape (3,), leg ``i`` sitting at angle ``phi[i]`` around the base:
+
+``a``       arm length (motor axis A_i to elbow B_i)
+``b``       forearm length (elbow B_i to platform joint C_i)
+``h``       platform radius (centre P to C_i)
+``theta0``  home offset: geometric arm angle = resolver reading + theta0
+``H``       base radius (robot origin to motor axis A_i)
+``phi``     leg angle in the base plane
+
+Parameter sets are values: frozen, validated on construction, replaced (never
+mutated) with :meth:`DeltaParams.replace` or :meth:`DeltaParams.with_vector`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from delta.errors import InvalidParamsError
+
+FIELDS = ("a", "b", "h", "theta0", "H", "phi")
+LENGTH_FIELDS = ("a", "b", "h", "H")
+ANGLE_FIELDS = ("theta0", "phi")
+#: The parameters the paper identifies, per leg (u_i = [a_i, b_i, h_i, theta_i0]).
+PAPER_FREE_FIELDS = ("a", "b", "h", "theta0")
+
+#: Lengths beyond this are certainly a unit mistake (mm given as m).
+_MAX_LENGTH = 10.0
+#: A home offset beyond this is not an offset but a different robot.
+_MAX_THETA0 = math.radians(45.0)
+
+
+def _as_leg_array(name: str, value: object) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidParamsError(f"{name} must be 3 numbers, got {value!r}") from exc
+    if arr.shape != (3,):
+        raise InvalidParamsError(f"{name} must have shape (3,) (one value per leg), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidParamsError(f"{name} must be finite, got {arr.tolist()}")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class DeltaParams:
+    """A validated kinematic parameter set; see the module docstring for fields."""
+
+    a: np.ndarray
+    b: np.ndarray
+    h: np.ndarray
+    theta0: np.ndarray
+    H: np.ndarray
+    phi: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in FIELDS:
+            object.__setattr__(self, name, _as_leg_array(name, getattr(self, name)))
+        for name in LENGTH_FIELDS:
+            value = getattr(self, name)
+            for i, v in enumerate(value):
+                if not 0.0 < v < _MAX_LENGTH:
+                    raise InvalidParamsError(
+                        f"{name}[{i}] = {v!r} m must lie in (0, {_MAX_LENGTH}) m "
+                        "(lengths are in metres, not millimetres)"
+                    )
+        for i, v in enumerate(self.theta0):
+            if abs(v) > _MAX_THETA0:
+                raise InvalidParamsError(
+                    f"theta0[{i}] = {v!r} rad exceeds the limit ±{_MAX_THETA0:.4f} rad "
+                    "(angles are in radians, not degrees)"
+                )
+        # At zero arm angle the elbow is H + a from the axis and the platform
+        # joint h from the centre: the forearm must bridge that gap.
+        gap = np.abs(self.H + self.a - self.h)
+        for i in range(3):
+            if self.b[i] <= gap[i]:
+                raise InvalidParamsError(
+                    f"b[{i}] = {self.b[i]!r} m must exceed |H + a - h| = {gap[i]:.6g} m "
+                    "or the forearm cannot reach the platform"
+                )
+
+    # ------------------------------------------------------------------ sets
+    @classmethod
+    def nominal(cls) -> DeltaParams:
+        """The paper's Table 1 nominal column (the design values)."""
+        return cls(
+            a=[0.5] * 3,
+            b=[1.0] * 3,
+            h=[0.05] * 3,
+            theta0=[0.0] * 3,
+            H=[0.21] * 3,
+            phi=np.deg2rad([0.0, 120.0, 240.0]),
+        )
+
+    @classmethod
+    def table1(cls) -> DeltaParams:
+        """The paper's Table 1 calibrated column: our default as-built robot."""
+        return cls(
+            a=np.array([500.8946, 500.0072, 499.9582]) * 1e-3,
+            b=np.array([1002.86, 1001.37, 1001.284]) * 1e-3,
+            h=np.array([48.69038, 49.95709, 48.68006]) * 1e-3,
+            theta0=np.deg2rad([0.3156, 0.8440, 0.9362]),
+            H=[0.21] * 3,
+            phi=np.deg2rad([0.0, 120.0, 240.0]),
+        )
+
+    @classmethod
+    def builtin(cls, name: str) -> DeltaParams:
+        """A built-in set by name: ``nominal`` or ``table1`` (alias ``as-built``)."""
+        sets = {"nominal": cls.nominal, "table1": cls.table1, "as-built": cls.table1}
+        try:
+            return sets[name]()
+        except KeyError:
+            raise InvalidParamsError(
+                f"unknown parameter set {name!r}; choose one of {sorted(sets)} or give a JSON file"
+            ) from None
+
+    # ------------------------------------------------------------- mapping
+    def as_dict(self) -> dict[str, list[float]]:
+        """Plain dict in the parameter-file format (SI units)."""
+        return {name: getattr(self, name).tolist() for name in FIELDS}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, object]) -> DeltaParams:
+        """Build from a mapping with exactly the keys of :data:`FIELDS`."""
+        if not isinstance(data, Mapping):
+            raise InvalidParamsError(f"a parameter set must be a JSON object, got {type(data).__name__}")
+        missing = [k for k in FIELDS if k not in data]
+        extra = sorted(set(data) - set(FIELDS))
+        if missing or extra:
+            raise InvalidParamsError(
+                f"parameter keys must be exactly {list(FIELDS)}; missing {missing}, unexpected {extra}"
+            )
+        return cls(**{k: data[k] for k in FIELDS})
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> DeltaParams:
+        """Load a parameter file (JSON, SI units; see DESIGN.md)."""
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise InvalidParamsError(f"cannot read parameter file {str(path)!r}: {exc.strerror}") from exc
+        try:
+            data = json.loads(text, parse_constant=_reject_constant)
+        except (json.JSONDecodeError, ValueError) as exc:
+            raise InvalidParamsError(f"parameter file {str(path)!r} is not valid JSON: {exc}") from exc
+        try:
+            return cls.from_dict(data)
+        except InvalidParamsError as exc:
+            raise InvalidParamsError(f"parameter file {str(path)!r}: {exc}") from exc
+
+    def to_json(self, path: str | Path) -> None:
+        """Write the parameter file (JSON, SI units)."""
+        Path(path).write_text(json.dumps(self.as_dict(), indent=2) + "\n")
+
+    # ------------------------------------------------------ value semantics
+    def replace(self, **changes: object) -> DeltaParams:
+        """A copy with some fields replaced (validated again)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        unknown = sorted(set(changes) - set(FIELDS))
+        if unknown:
+            raise InvalidParamsError(f"unknown parameter field(s) {unknown}; fields are {list(FIELDS)}")
+        values.update(changes)
+        return DeltaParams(**values)
+
+    def allclose(self, other: DeltaParams, atol: float = 1e-12) -> bool:
+        """True when every field agrees with ``other`` to ``atol`` (m or rad)."""
+        return all(np.allclose(getattr(self, n), getattr(other, n), rtol=0, atol=atol) for n in FIELDS)
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{n}={np.array2string(getattr(self, n), precision=6)}" for n in FIELDS)
+        return f"DeltaParams({inner})"
+
+    # ---------------------------------------------- flat vector of free ones
+    @staticmethod
+    def vector_names(free: Sequence[str] = PAPER_FREE_FIELDS) -> list[str]:
+        """Names of the entries of :meth:`to_vector`, leg-major: ``a1, b1, ..., theta03``."""
+        _check_free(free)
+        return [f"{name}{i + 1}" for i in range(3) for name in free]
+
+    def to_vector(self, free: Sequence[str] = PAPER_FREE_FIELDS) -> np.ndarray:
+        """Flat vector of the chosen fields, leg-major like the paper's U.
+
+        Returns shape (3 * len(free),): ``[a1, b1, h1, theta01, a2, ...]`` for
+        the default ``free``.
+        """
+        _check_free(free)
+        return np.stack([getattr(self, n) for n in free], axis=1).reshape(-1).copy()
+
+    def with_vector(self, vector: np.ndarray, free: Sequence[str] = PAPER_FREE_FIELDS) -> DeltaParams:
+        """A copy with the chosen fields taken from ``vector`` (see :meth:`to_vector`)."""
+        _check_free(free)
+        vector = np.asarray(vector, dtype=float)
+        if vector.shape != (3 * len(free),):
+            raise InvalidParamsError(
+                f"vector must have shape ({3 * len(free)},) for free fields {list(free)}, got {vector.shape}"
+            )
+        per_leg = vector.reshape(3, len(free))
+        return self.replace(**{n: per_leg[:, j] for j, n in enumerate(free)})
+
+
+def _check_free(free: Sequence[str]) -> None:
+    bad = [n for n in free if n not in FIELDS]
+    if bad or len(set(free)) != len(free):
+        raise InvalidParamsError(f"free fields must be distinct names from {list(FIELDS)}, got {list(free)}")
+
+
+def _reject_constant(name: str) -> float:
+    raise ValueError(f"{name} is not allowed in a parameter file (values must be finite numbers)")

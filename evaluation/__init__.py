@@ -1,0 +1,1 @@
+"""TIP, experiments, Table 2, Rerun recordings and the ``robotenis`` command line."""

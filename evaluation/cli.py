@@ -1,0 +1,62 @@
+"""The ``robotenis`` command line.
+
+Each subcommand lives in its own module under :mod:`evaluation.commands`.
+Errors the packages raise on purpose (:class:`delta.RobotenisError`) become one
+line on stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from importlib.metadata import PackageNotFoundError, version
+
+from delta.errors import RobotenisError
+
+#: Subcommand modules, in the order ``--help`` lists them.
+COMMANDS = ("kinematics",)
+
+
+def _version() -> str:
+    try:
+        return version("robotenis")
+    except PackageNotFoundError:  # running from a source tree
+        return "unknown"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but usage errors exit with 2 after one line (as argparse does) — kept explicit."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="robotenis",
+        description=(
+            "Simulate the RoboTenis Delta robot with one camera in hand, calibrate its kinematics "
+            "the way Traslosheros et al. do, track a moving ball by visual servoing and measure "
+            "the tracking index TIP (the paper's Table 2)."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"robotenis {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMANDS:
+        importlib.import_module(f"evaluation.commands.{name.replace('-', '_')}").add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except RobotenisError as exc:
+        print(f"robotenis {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"robotenis {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

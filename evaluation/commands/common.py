@@ -1,0 +1,49 @@
+"""Options and helpers shared by several subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from delta import DeltaParams
+
+
+def add_robot_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--robot",
+        metavar="FILE.json|nominal|table1",
+        default="table1",
+        help="the as-built robot: a parameter file (JSON, SI units) or a built-in set "
+        "(default: table1, the paper's calibrated Table 1 column)",
+    )
+
+
+def add_seed_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+
+
+def load_params(spec: str) -> DeltaParams:
+    """A built-in set name, or a path to a parameter file."""
+    if spec in ("nominal", "table1", "as-built"):
+        return DeltaParams.builtin(spec)
+    return DeltaParams.from_json(spec)
+
+
+def write_json(path: Path, data: object) -> None:
+    """Write JSON atomically (a temporary file renamed into place)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    tmp.replace(path)
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite float."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value

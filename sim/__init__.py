@@ -1,0 +1,1 @@
+"""The RoboTenis robot as built, in PyBullet: the only package that imports pybullet."""
