@@ -89,8 +89,8 @@ def fk(params: DeltaParams, q: np.ndarray) -> np.ndarray:
     if np.any(z2 < 0):
         bad = np.unravel_index(np.argmin(z2), z2.shape) if z2.ndim else ()
         raise UnreachablePoseError(
-            f"no assembly for q = {np.asarray(q)[bad].tolist()} rad: the forearm spheres do not meet "
-            f"(short by {np.sqrt(-np.min(z2)):.4g} m); choose joint angles inside the workspace"
+            f"no assembly for q = {np.asarray(q)[bad].tolist()} rad: the three forearm spheres do not "
+            "meet; choose joint angles inside the workspace"
         )
     z = np.sqrt(z2)
     # Pick the solution with the larger robot-frame z (platform below the elbows).
@@ -131,6 +131,11 @@ def ik(params: DeltaParams, P: np.ndarray) -> np.ndarray:
         When some leg cannot reach P (never returns NaN).
     """
     P = _as_points(P, "P")
+    if np.any(P[..., 2] <= 0):
+        raise UnreachablePoseError(
+            f"P_z = {float(np.min(P[..., 2])):.4g} m is outside the workspace: the platform must be "
+            "below the base plane (z > 0, robot z points down)"
+        )
     dx, cy, cz = _leg_local(params, P)
     a, b = params.a, params.b
     # |B - C|^2 = b^2  <=>  dx cos(theta) + cz sin(theta) = K

@@ -70,13 +70,13 @@ class DeltaParams:
             for i, v in enumerate(value):
                 if not 0.0 < v < _MAX_LENGTH:
                     raise InvalidParamsError(
-                        f"{name}[{i}] = {v!r} m must lie in (0, {_MAX_LENGTH}) m "
+                        f"{name}[{i}] = {float(v)!r} m must lie in (0, {_MAX_LENGTH}) m "
                         "(lengths are in metres, not millimetres)"
                     )
         for i, v in enumerate(self.theta0):
             if abs(v) > _MAX_THETA0:
                 raise InvalidParamsError(
-                    f"theta0[{i}] = {v!r} rad exceeds the limit ±{_MAX_THETA0:.4f} rad "
+                    f"theta0[{i}] = {float(v)!r} rad exceeds the limit ±{_MAX_THETA0:.4f} rad "
                     "(angles are in radians, not degrees)"
                 )
         # At zero arm angle the elbow is H + a from the axis and the platform
@@ -85,7 +85,7 @@ class DeltaParams:
         for i in range(3):
             if self.b[i] <= gap[i]:
                 raise InvalidParamsError(
-                    f"b[{i}] = {self.b[i]!r} m must exceed |H + a - h| = {gap[i]:.6g} m "
+                    f"b[{i}] = {float(self.b[i])!r} m must exceed |H + a - h| = {gap[i]:.6g} m "
                     "or the forearm cannot reach the platform"
                 )
 
