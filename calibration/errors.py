@@ -1,0 +1,33 @@
+"""The calibration's exceptions, rooted in :class:`delta.errors.RobotenisError`.
+
+Messages name the value, the limit and what to do next; the command line turns
+them into one line and exit code 2.
+"""
+
+from __future__ import annotations
+
+from delta.errors import RobotenisError
+
+
+class CalibrationError(RobotenisError):
+    """Base class of the calibration's errors."""
+
+
+class DegeneratePoseSetError(CalibrationError, ValueError):
+    """Too few calibration poses, or poses that do not constrain every unknown."""
+
+
+class CalibrationDivergedError(CalibrationError):
+    """The solver did not converge (cost grew, non-finite values, invalid robot, no progress)."""
+
+
+class CalibrationDataError(CalibrationError, ValueError):
+    """A calibration data file that is missing, malformed or inconsistent."""
+
+
+class BallNotVisibleError(CalibrationError):
+    """The fixed ball cannot be seen where the calibration needs it (e.g. the reference pose)."""
+
+
+class PoseSelectionError(CalibrationError, ValueError):
+    """Not enough candidate poses satisfy the workspace and visibility constraints."""

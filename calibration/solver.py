@@ -1,0 +1,349 @@
+"""Solving the constraint equations for U (paper eq. 8) and the parameters' uncertainty.
+
+``solve(data, nominal)`` starts from the nominal parameters and the nominal
+forward kinematics of the reference pose (the paper's U_0) and iterates
+
+* ``"gn"`` — Gauss–Newton with the pseudoinverse, ``U <- U - J^+ Phi`` (eq. 8),
+  exactly the paper's update (no damping, no line search);
+* ``"lm"`` — :func:`scipy.optimize.least_squares`, Levenberg–Marquardt;
+* ``"trf"`` — the same, trust-region reflective with a Huber loss (robust to a
+  few bad poses), its scale set from the measured spread.
+
+All minimise the plain sum of Gamma^2 like the paper (the rows are already in
+homogeneous units, m^2, and all three forearms have nearly the same length).
+The columns of J are equilibrated (scaled to unit norm) before the
+pseudoinverse: this changes nothing in exact arithmetic for a full-rank J but
+keeps the SVD's rank decision independent of the units (m vs rad).
+
+Uncertainty, two estimates, both reported:
+
+* **from the measured spread** (the primary one): each pose's vision
+  covariance ``Cov(Pi_k) = R (c_cov_k / n_k) R^T`` and resolver spread are
+  propagated through the residuals (``dGamma/dPi = -2 L``,
+  ``dGamma/dq = 2 L . dB/dtheta``), giving a block-diagonal ``W`` (the three
+  legs of a pose are correlated through the shared Pi_k); the least-squares
+  estimate's covariance is then the sandwich ``J^+ W J^+T``. It knows about
+  noise, not about biases or model errors.
+* **from the residuals**: ``s^2 (J^T J)^-1`` with ``s^2 = |Phi|^2 / (3k - n)`` —
+  larger when the model cannot fit the data (e.g. phi or H off nominal).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from calibration import model
+from calibration.data import CalibrationData
+from calibration.errors import CalibrationDivergedError, DegeneratePoseSetError
+from delta.errors import InvalidParamsError, UnreachablePoseError
+from delta.kinematics import fk
+from delta.params import PAPER_FREE_FIELDS, DeltaParams
+
+SOLVERS = ("gn", "lm", "trf")
+#: Fewest poses accepted: the paper's simulations needed at least 6 (15 unknowns, 3 rows a pose).
+MIN_POSES = 6
+#: Poses whose increments spread less than this (m, RMS) along some direction
+#: pin no parameter down along it: the set is (nearly) on a line or a plane.
+MIN_SPREAD = 2e-3
+#: Largest acceptable condition number of the column-equilibrated J.
+MAX_CONDITION = 1e8
+#: Length that converts an angle step into a length (m/rad): about an arm.
+_ANGLE_LEVER = 0.5
+
+
+@dataclass(frozen=True)
+class Iteration:
+    """One solver iteration: cost 0.5 |Phi|^2 (m^4), RMS forearm misfit (m), scaled step (m)."""
+
+    iteration: int
+    cost: float
+    rms_misfit: float
+    step: float
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationResult:
+    """What the solver found, with its diagnostics (SI units throughout)."""
+
+    params: DeltaParams
+    P0: np.ndarray
+    names: list[str]
+    U: np.ndarray
+    U_initial: np.ndarray
+    covariance: np.ndarray
+    covariance_residual: np.ndarray
+    solver: str
+    converged: bool
+    message: str
+    iterations: list[Iteration]
+    misfit_initial: np.ndarray
+    misfit_final: np.ndarray
+    solve_time: float
+    free: tuple[str, ...] = PAPER_FREE_FIELDS
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def std_errors(self) -> np.ndarray:
+        """Standard errors of U from the measured spread (m, rad), shape (n,)."""
+        return np.sqrt(np.maximum(np.diag(self.covariance), 0.0))
+
+    @property
+    def std_errors_residual(self) -> np.ndarray:
+        """Standard errors of U from the residual variance (m, rad), shape (n,)."""
+        return np.sqrt(np.maximum(np.diag(self.covariance_residual), 0.0))
+
+
+def _scales(names: Sequence[str]) -> np.ndarray:
+    """Per-entry length scale (m per unit of U) used to measure steps."""
+    return np.array([_ANGLE_LEVER if model.is_angle(n) else 1.0 for n in names])
+
+
+def check_pose_set(data: CalibrationData, n_unknowns: int) -> None:
+    """Refuse pose sets that cannot determine U.
+
+    Raises
+    ------
+    DegeneratePoseSetError
+        With fewer than :data:`MIN_POSES` poses (or 3k < n unknowns), or when
+        the increments spread less than :data:`MIN_SPREAD` along some direction
+        (poses on a line or in a plane).
+    """
+    k = data.n_poses
+    need = max(MIN_POSES, -(-n_unknowns // 3))
+    if k < need:
+        raise DegeneratePoseSetError(
+            f"{k} calibration poses are too few: {n_unknowns} unknowns need at least {need} poses "
+            f"(3 equations each); capture more poses (the paper uses 300)"
+        )
+    Pi = data.increments()
+    spread = np.linalg.svd(Pi - Pi.mean(axis=0), compute_uv=False) / np.sqrt(k)
+    if spread[1] < MIN_SPREAD:
+        raise DegeneratePoseSetError(
+            f"the calibration poses lie (nearly) on a line: RMS spread across it is "
+            f"{spread[1] * 1e3:.3g} mm < {MIN_SPREAD * 1e3:g} mm; choose poses spread in 3-D"
+        )
+    if spread[2] < MIN_SPREAD:
+        raise DegeneratePoseSetError(
+            f"the calibration poses lie (nearly) in a plane: RMS spread out of it is "
+            f"{spread[2] * 1e3:.3g} mm < {MIN_SPREAD * 1e3:g} mm; choose poses spread in 3-D"
+        )
+
+
+def _check_rank(J: np.ndarray, names: Sequence[str]) -> None:
+    Js = J / np.linalg.norm(J, axis=0)
+    _, s, Vt = np.linalg.svd(Js, full_matrices=False)
+    cond = s[0] / s[-1] if s[-1] > 0 else np.inf
+    if not cond < MAX_CONDITION:
+        worst = np.argsort(-np.abs(Vt[-1]))[:3]
+        combo = ", ".join(names[j] for j in worst)
+        raise DegeneratePoseSetError(
+            f"the calibration poses do not determine every unknown: the observation matrix has "
+            f"condition number {cond:.3g} > {MAX_CONDITION:.0e} (weakest combination involves "
+            f"{combo}); use more, better spread poses"
+        )
+
+
+def initial_guess(data: CalibrationData, nominal: DeltaParams, free=PAPER_FREE_FIELDS) -> np.ndarray:
+    """U_0: the nominal parameters and the nominal FK of the reference pose (m, rad)."""
+    try:
+        P0 = fk(nominal, data.q[data.reference])
+    except UnreachablePoseError as exc:
+        raise CalibrationDivergedError(
+            f"cannot start: the reference pose has no nominal forward kinematics ({exc})"
+        ) from exc
+    return model.pack(nominal, P0, free)
+
+
+def _noise_blocks(params: DeltaParams, P0: np.ndarray, data: CalibrationData, Pi: np.ndarray) -> np.ndarray:
+    """Covariance of (Gamma_1k, Gamma_2k, Gamma_3k) for each pose (m^4), shape (k, 3, 3)."""
+    dG_dPi, dG_dq = model.measurement_jacobians(params, P0, data.q, Pi)
+    W = np.einsum("kia,kab,kjb->kij", dG_dPi, data.increment_covariances(), dG_dPi)
+    q_var = data.q_std**2 / data.n_images[:, None]
+    W[:, [0, 1, 2], [0, 1, 2]] += dG_dq**2 * q_var
+    return W
+
+
+def _covariances(J: np.ndarray, W: np.ndarray, phi: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    k = W.shape[0]
+    Jp = np.linalg.pinv(J)  # (n, 3k), rows leg-major
+    M = Jp.reshape(n, 3, k)  # M[:, i, k] multiplies Gamma_ik
+    cov = np.einsum("aik,kij,bjk->ab", M, W, M)
+    dof = max(3 * k - n, 1)
+    s2 = float(phi @ phi) / dof
+    cov_res = s2 * (Jp @ Jp.T)
+    return cov, cov_res
+
+
+def solve(
+    data: CalibrationData,
+    nominal: DeltaParams,
+    *,
+    solver: str = "gn",
+    free: Sequence[str] = PAPER_FREE_FIELDS,
+    max_iterations: int = 50,
+    xtol: float = 1e-11,
+    ftol: float = 1e-12,
+) -> CalibrationResult:
+    """Fit U to the data, starting from the nominal parameters.
+
+    Parameters
+    ----------
+    data : CalibrationData
+    nominal : DeltaParams
+        Start values; its fields outside ``free`` (H, phi by default) are kept fixed.
+    solver : {"gn", "lm", "trf"}
+    free : sequence of field names
+        Per-leg fields to fit (default the paper's a, b, h, theta0).
+    max_iterations : int
+        Gauss–Newton iterations (and ~ the function-evaluation budget / 10 of scipy's).
+    xtol : float
+        Converged when the largest step entry is below ``xtol`` (m; angle
+        entries counted as arc length at 0.5 m).
+    ftol : float
+        ... or when the cost changes by less than ``ftol`` relatively while the
+        step is below ``1e3 xtol`` (the noise floor of a non-zero-residual fit).
+
+    Raises
+    ------
+    DegeneratePoseSetError
+        For too few, collinear or coplanar poses, or an ill-conditioned J.
+    CalibrationDivergedError
+        When the cost becomes non-finite or grows a thousandfold, a step leaves
+        the space of valid robots, or no convergence within ``max_iterations``.
+    """
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {list(SOLVERS)}, got {solver!r}")
+    free = tuple(free)
+    names = model.unknown_names(free)
+    n = len(names)
+    check_pose_set(data, n)
+    Pi = data.increments()
+    q = data.q
+    t_start = time.perf_counter()
+    U0 = initial_guess(data, nominal, free)
+    scale = _scales(names)
+
+    def unpack(U: np.ndarray) -> tuple[DeltaParams, np.ndarray]:
+        try:
+            return model.unpack(U, nominal, free)
+        except InvalidParamsError as exc:
+            raise CalibrationDivergedError(
+                f"the {solver} iteration left the space of valid robots ({exc}); the data may be "
+                "wrong (units, R_robot_cam) or the nominal parameters too far from the robot"
+            ) from exc
+
+    def fun(U: np.ndarray) -> np.ndarray:
+        p, P0 = unpack(U)
+        return model.residuals(p, P0, q, Pi)
+
+    def jac(U: np.ndarray) -> np.ndarray:
+        p, P0 = unpack(U)
+        return model.jacobian(p, P0, q, Pi, free)
+
+    def record(it: int, U: np.ndarray, phi: np.ndarray, step: float) -> Iteration:
+        p, _ = unpack(U)
+        misfit = phi.reshape(3, -1) / (2 * p.b[:, None])
+        return Iteration(it, 0.5 * float(phi @ phi), float(np.sqrt(np.mean(misfit**2))), step)
+
+    phi0 = fun(U0)
+    J0 = jac(U0)
+    _check_rank(J0, names)
+    log = [record(0, U0, phi0, 0.0)]
+    if solver == "gn":
+        U, converged, message = _gauss_newton(fun, jac, U0, scale, max_iterations, xtol, ftol, log, record)
+    else:
+        U, converged, message = _scipy(fun, jac, U0, scale, solver, data, Pi, max_iterations,
+                                       xtol, ftol, log, record, unpack)
+    params, P0 = unpack(U)
+    phi = fun(U)
+    J = jac(U)
+    W = _noise_blocks(params, P0, data, Pi)
+    cov, cov_res = _covariances(J, W, phi, n)
+    # The reference pose's own vision error moves P0 (only P0) by R dc_ref.
+    ref_cov = data.increment_covariances()[data.reference]
+    cov[-3:, -3:] += ref_cov
+    elapsed = time.perf_counter() - t_start
+    nominal_params, nominal_P0 = unpack(U0)
+    return CalibrationResult(
+        params=params, P0=P0, names=names, U=U, U_initial=U0, covariance=cov,
+        covariance_residual=cov_res, solver=solver, converged=converged, message=message,
+        iterations=log, misfit_initial=model.length_misfit(nominal_params, nominal_P0, q, Pi),
+        misfit_final=model.length_misfit(params, P0, q, Pi), solve_time=elapsed, free=free,
+    )
+
+
+def _gauss_newton(fun, jac, U0, scale, max_iterations, xtol, ftol, log, record):
+    U = U0.copy()
+    phi = fun(U)
+    cost = 0.5 * float(phi @ phi)
+    cost0 = cost
+    for it in range(1, max_iterations + 1):
+        J = jac(U)
+        norms = np.linalg.norm(J, axis=0)
+        norms[norms == 0] = 1.0
+        # Eq. (8) on the equilibrated columns: U <- U - J^+ Phi.
+        step = -np.linalg.lstsq(J / norms, phi, rcond=None)[0] / norms
+        U = U + step
+        phi = fun(U)
+        new_cost = 0.5 * float(phi @ phi)
+        step_size = float(np.max(np.abs(step) * scale))
+        log.append(record(it, U, phi, step_size))
+        if not np.isfinite(new_cost) or new_cost > 1e3 * max(cost0, 1e-30):
+            raise CalibrationDivergedError(
+                f"Gauss-Newton diverged at iteration {it}: cost {new_cost:.3g} m^4 vs {cost0:.3g} at "
+                "the start; check the data (units, R_robot_cam) or try --solver lm"
+            )
+        if step_size < xtol:
+            return U, True, f"step {step_size:.2e} m < xtol {xtol:g} m after {it} iterations"
+        if abs(cost - new_cost) <= ftol * max(new_cost, 1e-300) and step_size < 1e3 * xtol:
+            return U, True, f"cost change below ftol {ftol:g} after {it} iterations"
+        cost = new_cost
+    raise CalibrationDivergedError(
+        f"Gauss-Newton did not converge in {max_iterations} iterations (last step "
+        f"{log[-1].step:.3g} m, RMS misfit {log[-1].rms_misfit * 1e3:.4g} mm); the poses may "
+        "not determine the parameters well, try --solver lm or more poses"
+    )
+
+
+def _scipy(fun, jac, U0, scale, solver, data, Pi, max_iterations, xtol, ftol, log, record, unpack):
+    kwargs: dict = {"method": solver, "x_scale": "jac", "xtol": xtol * 1e-3, "ftol": ftol,
+                    "gtol": 1e-15, "max_nfev": 20 * max_iterations}
+    if solver == "trf":
+        # Huber scale: 3x the typical residual noise predicted from the measured spread.
+        p0, P00 = unpack(U0)
+        W = _noise_blocks(p0, P00, data, Pi)
+        sigma = float(np.sqrt(np.median(np.einsum("kii->ki", W))))
+        # Floor: 10 um of forearm misfit (2 b x 1e-5 m), or noise-free data make it an L1 fit.
+        kwargs.update(loss="huber", f_scale=max(3 * sigma, 2e-5))
+    state = {"n": 0, "prev": U0}
+    log_phi0 = fun(U0)
+
+    def logged_fun(U):
+        try:
+            phi = fun(U)
+        except CalibrationDivergedError:
+            # A trial step outside the valid robots: make it look very bad so the
+            # trust region shrinks instead of aborting the solve.
+            return np.full(len(log_phi0), 1e6)
+        state["n"] += 1
+        log.append(record(state["n"], U, phi, float(np.max(np.abs(U - state["prev"]) * scale))))
+        state["prev"] = U
+        return phi
+
+    try:
+        res = least_squares(logged_fun, U0, jac=jac, **kwargs)
+    except CalibrationDivergedError:
+        raise
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise CalibrationDivergedError(f"scipy least_squares ({solver}) failed: {exc}") from exc
+    if not res.success or not np.all(np.isfinite(res.x)):
+        raise CalibrationDivergedError(
+            f"scipy least_squares ({solver}) did not converge: {res.message} after {res.nfev} "
+            "evaluations; try --solver gn or more poses"
+        )
+    return res.x, True, f"{res.message} ({res.nfev} evaluations)"
