@@ -1,28 +1,405 @@
-"""The per-frame visual tracking loop (placeholder: settings only, loop lands next)."""
+"""The visual tracking loop: one cycle per camera frame over a :class:`RobotInterface`.
+
+Dynamic image-based look-and-move (the RoboTenis scheme): an outer visual loop
+at the camera rate sets references for the robot's inner joint loops. Each
+cycle, for frame ``k`` exposed at ``t_k``:
+
+1. **measure** the ball (``controller.vision.measure_ball``) in a window
+   around its predicted pixel (the full frame when re-acquiring), with the
+   resolvers latched at exposure (``Frame.q``);
+2. **estimate**: the camera-frame centre goes to the robot frame through
+   ``fk(params, q_k) + mount.offset + R_robot_cam c`` — the controller's own
+   parameter set — and updates a Kalman filter on the ball's position and
+   velocity (:mod:`controller.estimator`); outliers are gated by NIS;
+3. **plan** for the actuation time ``t_k + latency_periods * T``: predict the
+   ball and the camera there, apply the image-based law
+   (:class:`controller.servo.ServoLaw`), saturate speed and acceleration,
+   respect the workspace; the plan is a chain of Cartesian ramps
+   ``P(t) = P_i + v_i (t - t_i)``;
+4. **actuate**: the plan made ``latency_periods`` frames ago is sent now as a
+   joint ramp through the inverse kinematics and Jacobian of the parameter set
+   in use (:func:`controller.servo.joint_reference`).
+
+Lost ball: with no valid measurement the filter coasts on its prediction for
+at most ``max_coast`` seconds; then the controller decelerates to a stop at the
+acceleration limit, holds still and keeps looking on the full frame.
+
+The controller knows only its parameter set, the camera model and the design
+mount; it never sees the simulator's truth.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
+import numpy as np
+
+from controller.errors import ControllerSettingsError
+from controller.estimator import MODELS, BallEstimator, MeasurementNoise
+from controller.servo import CartesianLimits, ServoLaw, joint_reference
 from delta.camera import BALL_RADIUS
+from delta.errors import CameraModelError, RobotenisError
+from delta.interfaces import Frame, RobotInterface, Window
+from delta.kinematics import fk
+from delta.params import DeltaParams
+
+#: A ball measurement function with the signature of ``controller.vision.measure_ball``.
+MeasureFn = Callable[..., object]
 
 
 @dataclass(frozen=True)
 class TrackerSettings:
     """Everything the tracking controller is tuned with — identical for every parameter set.
 
+    Tuned once on the as-built oracle (``benchmarks/bench_servo_sweep.py``).
+
     Attributes
     ----------
     gain : float
         Visual-loop gain lambda (1/s) on the image-feature error.
-    latency_periods : int
-        Capture -> processing -> actuation delay in camera periods.
     distance : float
-        Desired ball distance along the optical axis (m).
+        Desired ball depth Z* along the optical axis (m).
+    latency_periods : int
+        Capture -> processing -> actuation delay, in camera periods: the plan
+        made from frame k is actuated when frame k + latency_periods arrives.
+    feedforward : bool
+        Add the estimated ball velocity to the command (off only for ablations).
+    estimator_model : {"cv", "ca"}
+    accel_psd, jerk_psd : float
+        Process noise of the CV / CA model ((m/s^2)^2/Hz, (m/s^3)^2/Hz).
+    noise : MeasurementNoise
+        Pixel-level spread of the vision, turned into an anisotropic covariance.
+    limits : CartesianLimits
+        Speed, acceleration and workspace limits.
+    vision_method : str
+        ``method`` passed to the measurement function.
+    ball_radius : float
+        The ball's radius (m).
+    window_scale, window_margin, window_min, window_max : float, int
+        Read-out window side = window_scale * apparent diameter + margin (px),
+        clipped to [window_min, window_max].
+    max_coast : float
+        Longest time (s) the controller follows its prediction without a
+        measurement before stopping.
+    nis_gate : float
+        Measurements with NIS above this are rejected as outliers (chi-square,
+        3 dof: 25 is a 1e-5 false-alarm rate); ``max_rejections`` in a row
+        restart the filter on the measurement.
     """
 
     gain: float = 20.0
-    latency_periods: int = 2
     distance: float = 0.5
-    ball_radius: float = BALL_RADIUS
+    latency_periods: int = 2
+    feedforward: bool = True
+    estimator_model: str = "ca"
+    accel_psd: float = 20.0
+    jerk_psd: float = 1000.0
+    noise: MeasurementNoise = field(default_factory=MeasurementNoise)
+    limits: CartesianLimits = field(default_factory=CartesianLimits)
     vision_method: str = "exact"
+    ball_radius: float = BALL_RADIUS
+    window_scale: float = 2.0
+    window_margin: int = 24
+    window_min: int = 64
+    window_max: int = 240
+    max_coast: float = 0.25
+    nis_gate: float = 25.0
+    max_rejections: int = 5
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.latency_periods, int) and self.latency_periods >= 0):
+            raise ControllerSettingsError(
+                f"latency_periods must be an integer >= 0, got {self.latency_periods!r}")
+        if self.estimator_model not in MODELS:
+            raise ControllerSettingsError(
+                f"unknown estimator_model {self.estimator_model!r}; choose one of {MODELS}")
+        if not (math.isfinite(self.max_coast) and self.max_coast >= 0):
+            raise ControllerSettingsError(f"max_coast must be >= 0 (s), got {self.max_coast!r}")
+        if not self.nis_gate > 0 or self.max_rejections < 1:
+            raise ControllerSettingsError("nis_gate must be > 0 and max_rejections >= 1")
+        if not 0 < self.window_min <= self.window_max:
+            raise ControllerSettingsError(
+                f"need 0 < window_min <= window_max, got {self.window_min}, {self.window_max}")
+        ServoLaw(self.gain, self.distance)  # validates gain and distance
+
+    def replace(self, **changes) -> TrackerSettings:
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class TrackStep:
+    """What one control cycle saw and did (SI, robot frame unless ``cam``).
+
+    ``NaN`` fills vectors that do not exist this cycle (no measurement, no
+    estimate yet).
+    """
+
+    index: int
+    t: float  # exposure time of the frame (s)
+    q: np.ndarray  # resolvers at exposure (rad)
+    window: Window
+    ball_cam_meas: np.ndarray  # vision's ball centre, camera frame (m)
+    ball_pos: np.ndarray  # Kalman position at t (m)
+    ball_vel: np.ndarray  # Kalman velocity at t (m/s)
+    platform_model: np.ndarray  # fk(params, q) (m)
+    feature_error: np.ndarray  # (x, y, Z - Z*) of the estimate at t
+    error_vis: np.ndarray  # estimated ball rel. camera minus (0, 0, Z*), camera frame (m)
+    v_cmd: np.ndarray  # platform velocity planned this cycle (m/s)
+    q_ref: np.ndarray  # joint reference sent this cycle (rad)
+    qd_ref: np.ndarray  # joint rate sent this cycle (rad/s)
+    nis: float
+    lost: bool  # no valid measurement this frame
+    coasting: bool  # following the prediction only
+    stopped: bool  # gave up coasting: decelerating / holding
+    saturated: bool  # the speed or acceleration limit acted
+    at_limit: bool  # the workspace limit acted
+
+
+@dataclass(frozen=True)
+class _Ramp:
+    t0: float
+    P0: np.ndarray
+    v: np.ndarray
+
+    def at(self, t: float) -> np.ndarray:
+        return self.P0 + self.v * (t - self.t0)
+
+
+_NAN3 = np.full(3, np.nan)
+
+
+def _default_measure() -> MeasureFn:
+    from controller.vision import measure_ball  # imported late: cv2 only when measuring images
+
+    return measure_ball
+
+
+class VisualTracker:
+    """The tracking controller running on ``robot`` with the parameter set ``params``.
+
+    Parameters
+    ----------
+    robot : RobotInterface
+    params : DeltaParams
+        The kinematic model the controller uses (nominal, calibrated, oracle).
+    settings : TrackerSettings, optional
+    measure : callable, optional
+        ``measure(image, camera, radius, method=..., roi=window)`` returning an
+        object with ``.position`` (m, camera frame); default
+        ``controller.vision.measure_ball``. It may raise a
+        :class:`~delta.errors.RobotenisError` or return a result whose ``ok``
+        (or ``valid``) attribute is false to say "no ball".
+    """
+
+    def __init__(
+        self,
+        robot: RobotInterface,
+        params: DeltaParams,
+        settings: TrackerSettings | None = None,
+        measure: MeasureFn | None = None,
+    ) -> None:
+        self.robot = robot
+        self.params = params
+        self.settings = settings or TrackerSettings()
+        s = self.settings
+        self.measure = measure or _default_measure()
+        self.law = ServoLaw(s.gain, s.distance)
+        self.limits = s.limits
+        self.estimator = BallEstimator(s.estimator_model, accel_psd=s.accel_psd, jerk_psd=s.jerk_psd)
+        self.T = float(robot.frame_period)
+        self.R = np.asarray(robot.mount.R_robot_cam, dtype=float)
+        self.offset = np.asarray(robot.mount.offset, dtype=float)
+        self.focal = 0.5 * (robot.camera.fx + robot.camera.fy)
+        self._ramps: deque[_Ramp] = deque(maxlen=s.latency_periods + 8)
+        self._window: Window = Window.full(robot.camera)
+        self._last_index: int | None = None
+        self._t_last_meas = -math.inf
+        self._rejections = 0
+        self._stopped = True  # nothing to track until the ball is first seen
+        self.lost_frames = 0
+        self.dropped_frames = 0
+        self._started = False
+
+    # ------------------------------------------------------------ plan
+    def _ref(self, t: float) -> np.ndarray:
+        """The planned platform position (m, model coordinates) at time t."""
+        ramp = self._ramps[0]
+        for r in self._ramps:
+            if r.t0 <= t + 1e-9:
+                ramp = r
+            else:
+                break
+        return ramp.at(t)
+
+    def start(self) -> None:
+        """Hold the current pose; called by the first :meth:`step` if not called before."""
+        reading = self.robot.read_resolvers()
+        P0 = fk(self.params, reading.q)
+        self._ramps.clear()
+        self._ramps.append(_Ramp(float(reading.t), P0, np.zeros(3)))
+        self.robot.command_joints(np.asarray(reading.q, dtype=float), np.zeros(3))
+        self._started = True
+
+    def _measure(self, frame: Frame) -> np.ndarray | None:
+        try:
+            result = self.measure(frame.image, self.robot.camera, self.settings.ball_radius,
+                                  method=self.settings.vision_method, roi=frame.window)
+        except RobotenisError:
+            return None
+        for flag in ("ok", "valid"):
+            if hasattr(result, flag) and not getattr(result, flag):
+                return None
+        c = np.asarray(result.position, dtype=float).reshape(3)
+        if not np.all(np.isfinite(c)) or c[2] <= self.settings.ball_radius:
+            return None
+        return c
+
+    def _camera_at(self, P_model_k: np.ndarray, t_k: float, t: float) -> np.ndarray:
+        """Camera position predicted at t: measured now plus the planned displacement."""
+        return P_model_k + (self._ref(t) - self._ref(t_k)) + self.offset
+
+    def _next_window(self, P_model_k: np.ndarray, t_k: float, lost: bool) -> Window:
+        cam = self.robot.camera
+        if lost or not self.estimator.initialized:
+            return Window.full(cam)
+        t_next = t_k + self.T
+        p_ball, _ = self.estimator.extrapolate(t_next)
+        c = self.R.T @ (p_ball - self._camera_at(P_model_k, t_k, t_next))
+        try:
+            uv = cam.project(c)
+        except CameraModelError:
+            return Window.full(cam)
+        r_px = self.focal * self.settings.ball_radius / float(np.linalg.norm(c))
+        s = self.settings
+        size = int(np.clip(s.window_scale * 2 * r_px + s.window_margin, s.window_min, s.window_max))
+        if not (0 <= uv[0] < cam.width and 0 <= uv[1] < cam.height):
+            return Window.full(cam)
+        return Window.around(cam, float(uv[0]), float(uv[1]), size)
+
+    # ------------------------------------------------------------ cycle
+    def step(self) -> TrackStep:
+        """Run one control cycle: wait for the next frame, measure, estimate, plan, actuate."""
+        if not self._started:
+            self.start()
+        s = self.settings
+        frame = self.robot.next_frame(self._window)
+        if self._last_index is not None and frame.index > self._last_index + 1:
+            gap = frame.index - self._last_index - 1
+            self.dropped_frames += gap
+            self.lost_frames += gap
+        self._last_index = frame.index
+        t_k = float(frame.t)
+        q_k = np.asarray(frame.q, dtype=float)
+        P_model = fk(self.params, q_k)
+        cam_k = P_model + self.offset
+
+        # --- measure and estimate
+        c_meas = self._measure(frame)
+        nis = math.nan
+        used = False
+        if c_meas is not None:
+            z = cam_k + self.R @ c_meas
+            Rz = s.noise.covariance_robot(c_meas, self.R, self.focal, s.ball_radius)
+            if not self.estimator.initialized:
+                self.estimator.initialize(t_k, z, Rz)
+                used = True
+            else:
+                self.estimator.predict(t_k)
+                inn = self.estimator.innovation(z, Rz)
+                nis = inn.nis
+                if inn.nis <= s.nis_gate:
+                    self.estimator.update(z, Rz)
+                    used = True
+                    self._rejections = 0
+                else:
+                    self._rejections += 1
+                    if self._rejections >= s.max_rejections:
+                        self.estimator.initialize(t_k, z, Rz)
+                        used = True
+                        self._rejections = 0
+        elif self.estimator.initialized:
+            self.estimator.predict(t_k)
+        lost = not used
+        if used:
+            self._t_last_meas = t_k
+            self._stopped = False
+        else:
+            self.lost_frames += 1
+        coasting = lost and self.estimator.initialized and (t_k - self._t_last_meas) <= s.max_coast
+        if lost and not coasting:
+            self._stopped = True
+            self.estimator.reset()
+
+        # --- what the controller sees at exposure
+        if self.estimator.initialized:
+            ball_pos, ball_vel = self.estimator.position, self.estimator.velocity
+            c_est = self.R.T @ (ball_pos - cam_k)
+            error_vis = c_est - self.law.desired
+            feature_error = self.law.feature_error(c_est) if c_est[2] > 0 else _NAN3
+        else:
+            ball_pos = ball_vel = error_vis = feature_error = _NAN3
+
+        # --- plan for the actuation time
+        t_act = t_k + s.latency_periods * self.T
+        last = self._ramps[-1]
+        P_act = last.at(t_act)
+        v_prev = last.v
+        if self._stopped:
+            v_target = np.zeros(3)
+        else:
+            p_b, v_b = self.estimator.extrapolate(t_act)
+            c_pred = self.R.T @ (p_b - self._camera_at(P_model, t_k, t_act))
+            v_ball_cam = self.R.T @ v_b if s.feedforward else np.zeros(3)
+            if c_pred[2] > s.ball_radius:
+                v_target = self.R @ self.law.camera_velocity(c_pred, v_ball_cam)
+            else:  # the prediction has the ball at/behind the lens: do not invert L there
+                v_target = self.R @ v_ball_cam
+        v_cmd, saturated = self.limits.saturate(v_target, v_prev, self.T)
+        at_limit = False
+        if not self._step_allowed(P_act, v_cmd):
+            at_limit = True
+            v_cmd, sat2 = self.limits.saturate(np.zeros(3), v_prev, self.T)
+            saturated = saturated or sat2
+        new = _Ramp(t_act, P_act, v_cmd)
+        if t_act <= last.t0 + 1e-9:
+            self._ramps[-1] = new
+        else:
+            self._ramps.append(new)
+
+        # --- actuate the plan whose time has come
+        t_now = float(self.robot.read_resolvers().t)
+        P_now = self._ref(t_now)
+        v_now = next((r.v for r in reversed(self._ramps) if r.t0 <= t_now + 1e-9), self._ramps[0].v)
+        q_ref, qd_ref = joint_reference(self.params, P_now, v_now)
+        self.robot.command_joints(q_ref, qd_ref)
+
+        self._window = self._next_window(P_model, t_k, c_meas is None)
+        return TrackStep(
+            index=frame.index, t=t_k, q=q_k, window=frame.window,
+            ball_cam_meas=c_meas if c_meas is not None else _NAN3,
+            ball_pos=ball_pos, ball_vel=ball_vel, platform_model=P_model,
+            feature_error=feature_error, error_vis=error_vis, v_cmd=v_cmd,
+            q_ref=q_ref, qd_ref=qd_ref, nis=nis, lost=lost, coasting=coasting,
+            stopped=self._stopped, saturated=saturated, at_limit=at_limit,
+        )
+
+    def _step_allowed(self, P: np.ndarray, v: np.ndarray) -> bool:
+        """A move is allowed inside the margin, or when it leads away from the boundary."""
+        P_next = P + v * self.T
+        m_next = self.limits.margin(self.params, P_next)
+        return m_next >= self.limits.singularity_margin or m_next > self.limits.margin(self.params, P)
+
+    def run(self, n_frames: int, on_step: Callable[[TrackStep], None] | None = None) -> list[TrackStep]:
+        """Run ``n_frames`` cycles; ``on_step`` (if given) sees each step as it happens."""
+        steps = []
+        for _ in range(n_frames):
+            st = self.step()
+            if on_step is not None:
+                on_step(st)
+            steps.append(st)
+        return steps
