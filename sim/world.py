@@ -1,0 +1,457 @@
+"""The simulated world: the as-built robot, the ball and the in-hand camera on one clock.
+
+:class:`World` owns one PyBullet ``DIRECT`` client (never the GUI) holding the
+closed-chain mechanism (:mod:`sim.robot`) and the ball (:mod:`sim.ball`). It
+exposes two faces:
+
+* ``world.robot`` — a :class:`SimRobot`, the :class:`delta.interfaces.RobotInterface`
+  the onboard software (controller, calibration) talks to: resolvers, joint
+  commands, camera frames. It reveals nothing of the truth.
+* ``world.truth`` — a :class:`Truth`, for scoring and tests only: true
+  parameters, platform pose, camera pose, ball position and velocity.
+
+Timing
+------
+Physics steps ``dt = T / steps_per_frame`` with ``T = 1/120 s`` the camera
+period, so exposures fall exactly on physics steps; time is ``n_steps * dt``
+(an integer count: no drift). Frame ``k`` (k = 1, 2, ...) is exposed at
+``t_k = k T``: :meth:`SimRobot.next_frame` steps the physics there, latches the
+resolvers (the frame's ``q``), puts the ball at its position at ``t_k`` and
+renders (exposure is instantaneous: no motion blur).
+
+Joint servo
+-----------
+``command_joints(q_ref, qd_ref)`` sets the ramp ``q_ref + qd_ref (t - t_cmd)``
+(resolver coordinates). At every physics step the drive reference follows that
+ramp, rate-limited to the drive's velocity limit and clamped to the joint
+limits (:data:`delta.workspace.JOINT_LIMITS`, geometric angles), and is handed
+to PyBullet's ``POSITION_CONTROL`` motor with the ramp slope as velocity
+feed-forward and the motor torque limit. The per-step Python work is those few
+float operations and one ``setJointMotorControlArray`` call.
+
+Determinism
+-----------
+The ``seed`` spawns independent generators for the resolver noise and the
+camera sensor noise, so the same seed and the same calls give identical runs
+(PyBullet itself is deterministic in ``DIRECT`` mode).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet as pb
+
+from delta.camera import BALL_RADIUS, CAMERA_PERIOD, Camera, CameraMount
+from delta.errors import UnreachablePoseError
+from delta.interfaces import Frame, ResolverReading, Window
+from delta.kinematics import fk, ik
+from delta.params import DeltaParams
+from delta.workspace import JOINT_LIMITS, boundary_margin
+from sim import trajectories
+from sim.errors import MechanismError, SimError, UnreachableTrajectoryError
+from sim.resolvers import ResolverModel
+from sim.robot import DeltaMechanism, MechanismSpec, configure_physics
+from sim.trajectories import Trajectory
+
+#: The camera's true deviation from its design mount (m, robot frame): a few
+#: tenths of a millimetre, as a real bracket would have.
+DEFAULT_MOUNT_DEVIATION = (0.4e-3, -0.3e-3, 0.5e-3)
+#: Where the platform starts (m): the middle of the workspace, above the ball.
+DEFAULT_HOME = (0.0, 0.0, 0.89)
+#: The hanging ball's default position (m): straight below the home pose.
+DEFAULT_BALL = trajectories.DEFAULT_CENTRE
+#: Joint references closer than this (m) to the workspace boundary are refused.
+MIN_BOUNDARY_MARGIN = 5e-3
+#: A platform tilt beyond this (rad) means the closed chain came apart.
+_TILT_FAULT = math.radians(1.0)
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Everything that defines a simulated world (SI units).
+
+    Attributes
+    ----------
+    params : DeltaParams
+        The as-built robot (true geometry).
+    mechanism : MechanismSpec
+        Masses, drive limits, servo gains.
+    resolver : ResolverModel
+        Quantisation and noise of the readings.
+    camera : Camera
+        The camera (intrinsics and distortion; the software knows them exactly).
+    mount : CameraMount
+        The design mount; the true offset is ``mount.offset + mount_deviation``.
+    mount_deviation : tuple of 3 float
+        True minus design camera offset (m, robot frame); known only here.
+    steps_per_frame : int
+        Physics steps per camera period (8: dt = 1.042 ms).
+    home : tuple of 3 float
+        Initial platform position (m); the robot starts at rest there.
+    ball_radius : float
+        Ball radius (m).
+    image_noise_std : float
+        Sensor read noise (grey levels, standard deviation; 2.5 as
+        :data:`sim.render.NOISE_SIGMA`).
+    render : bool
+        False: frames carry no image (an empty array) — for physics-only runs.
+    """
+
+    params: DeltaParams = field(default_factory=DeltaParams.table1)
+    mechanism: MechanismSpec = field(default_factory=MechanismSpec)
+    resolver: ResolverModel = field(default_factory=ResolverModel)
+    camera: Camera = field(default_factory=Camera.default)
+    mount: CameraMount = field(default_factory=CameraMount)
+    mount_deviation: tuple[float, float, float] = DEFAULT_MOUNT_DEVIATION
+    steps_per_frame: int = 8
+    home: tuple[float, float, float] = DEFAULT_HOME
+    ball_radius: float = BALL_RADIUS
+    image_noise_std: float = 2.5
+    render: bool = True
+    solver: str = "dantzig"
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.steps_per_frame, int) and self.steps_per_frame >= 1):
+            raise SimError(f"steps_per_frame must be a positive integer (the physics step must "
+                           f"divide the camera period exactly), got {self.steps_per_frame!r}")
+        if CAMERA_PERIOD / self.steps_per_frame > 1.5e-3:
+            raise SimError(f"physics step {CAMERA_PERIOD / self.steps_per_frame * 1e3:.3f} ms is "
+                           "too coarse for the closed chain (> 1.5 ms); use steps_per_frame >= 6")
+        dev = np.asarray(self.mount_deviation, float)
+        if dev.shape != (3,) or not np.all(np.isfinite(dev)):
+            raise SimError(f"mount_deviation must be 3 finite numbers (m), got {self.mount_deviation!r}")
+
+    @staticmethod
+    def steps_for(time_step: float) -> int:
+        """Steps per frame for a requested physics step (s): the step is shortened to divide T.
+
+        Raises
+        ------
+        SimError
+            If ``time_step`` is not positive.
+        """
+        if not (math.isfinite(time_step) and time_step > 0):
+            raise SimError(f"physics time step must be positive (s), got {time_step!r}")
+        return max(1, math.ceil(CAMERA_PERIOD / time_step - 1e-9))
+
+    @property
+    def time_step(self) -> float:
+        """Physics step (s)."""
+        return CAMERA_PERIOD / self.steps_per_frame
+
+    @property
+    def true_mount(self) -> CameraMount:
+        """The mount as built (design rotation, true offset)."""
+        return CameraMount(self.mount.R_robot_cam, self.mount.offset + np.asarray(self.mount_deviation))
+
+
+class World:
+    """The simulated robot, ball and camera; see the module docstring.
+
+    Parameters
+    ----------
+    config : WorldConfig
+    seed : int
+        Seeds every random draw of the run (resolver and sensor noise).
+    ball : Trajectory or array-like (3,) or None
+        The ball's motion or fixed position (m); default :data:`DEFAULT_BALL`.
+    renderer_factory : callable or None
+        ``(camera, client=..., noise_sigma=...) -> renderer`` with
+        ``.add_ball(radius, position) -> ball`` (``ball.move(p)``) and
+        ``.render(R_world_cam, t_world_cam, window, rng) -> uint8 image``;
+        default :class:`sim.render.InHandCamera`.
+    """
+
+    def __init__(self, config: WorldConfig | None = None, seed: int = 0,
+                 ball: Trajectory | np.ndarray | None = None, renderer_factory=None) -> None:
+        self.config = config or WorldConfig()
+        cfg = self.config
+        resolver_seq, camera_seq = np.random.SeedSequence(seed).spawn(2)
+        self._resolver_rng = np.random.default_rng(resolver_seq)
+        self._camera_rng = np.random.default_rng(camera_seq)
+        self.client = pb.connect(pb.DIRECT)
+        self._closed = False
+        try:
+            configure_physics(self.client, cfg.time_step, solver=cfg.solver)
+            self._theta0 = cfg.params.theta0
+            theta_home = ik(cfg.params, np.asarray(cfg.home, float)) + self._theta0
+            self.mechanism = DeltaMechanism(self.client, cfg.params, cfg.mechanism, theta_home)
+            self._true_mount = cfg.true_mount
+            self._steps = 0
+            self._frame_index = 0
+            self._theta_ref = [float(v) for v in theta_home]
+            self._cmd_q = [float(v) for v in theta_home - self._theta0]
+            self._cmd_qd = [0.0, 0.0, 0.0]
+            self._cmd_step = 0
+            self._limit_hits = 0
+            self._ball_traj = trajectories.fixed(DEFAULT_BALL)
+            self._ball = None
+            self._renderer = None
+            if cfg.render:
+                if renderer_factory is None:
+                    from sim.render import InHandCamera as renderer_factory
+                # The camera renders the world's own client: the mechanism has no
+                # visual shapes, so the ball is all the tiny renderer draws.
+                self._renderer = renderer_factory(cfg.camera, client=self.client,
+                                                  noise_sigma=cfg.image_noise_std)
+                self._ball = self._renderer.add_ball(cfg.ball_radius, DEFAULT_BALL)
+            self.set_ball(DEFAULT_BALL if ball is None else ball)
+            self.mechanism.drive(self._theta_ref, [0.0, 0.0, 0.0])
+        except BaseException:
+            self.close()
+            raise
+        self.robot = SimRobot(self)
+        self.truth = Truth(self)
+
+    # ------------------------------------------------------------- set-up
+    def set_ball(self, ball: Trajectory | np.ndarray, check_standoff: float | None = None) -> None:
+        """Hang the ball still at a point (m, shape (3,)) or make it follow a trajectory.
+
+        The trajectory's time 0 is *now*. With ``check_standoff`` (m) the
+        trajectory is first checked to be trackable by a camera that far above
+        the ball (:func:`sim.trajectories.check_trackable`).
+
+        Raises
+        ------
+        UnreachableTrajectoryError
+            From the check, naming the time and point.
+        """
+        traj = ball if isinstance(ball, Trajectory) else trajectories.fixed(ball)
+        if check_standoff is not None:
+            trajectories.check_trackable(self.config.params, traj, self._true_mount.offset,
+                                         check_standoff)
+        self._ball_traj = traj
+        self._ball_t0 = self.t
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client (idempotent)."""
+        if not self._closed:
+            self._closed = True
+            pb.disconnect(self.client)
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # --------------------------------------------------------------- time
+    @property
+    def t(self) -> float:
+        """Simulated time (s)."""
+        return self._steps * self.config.time_step
+
+    @property
+    def limit_hits(self) -> int:
+        """Physics steps at which a joint reference was clamped to a joint limit."""
+        return self._limit_hits
+
+    def ball_position(self, t: float | None = None) -> np.ndarray:
+        """True ball centre (m) at time t (default now)."""
+        return self._ball_traj.position((self.t if t is None else t) - self._ball_t0)
+
+    def ball_velocity(self, t: float | None = None) -> np.ndarray:
+        """True ball velocity (m/s) at time t (default now)."""
+        return self._ball_traj.velocity((self.t if t is None else t) - self._ball_t0)
+
+    def command(self, q_ref: np.ndarray, qd_ref: np.ndarray | None) -> None:
+        """Set the joint ramp (see :meth:`SimRobot.command_joints`)."""
+        q = np.asarray(q_ref, dtype=float)
+        qd = np.zeros(3) if qd_ref is None else np.asarray(qd_ref, dtype=float)
+        if q.shape != (3,) or qd.shape != (3,):
+            raise SimError(f"q_ref and qd_ref must have shape (3,), got {q.shape} and {qd.shape}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise SimError(f"joint command must be finite, got q_ref={q.tolist()}, qd_ref={qd.tolist()}")
+        # A reference with no assembly, or at the stretched/folded boundary,
+        # would tear the closed chain apart: refuse it (now and one frame ahead
+        # on the ramp) instead of flailing. One batched fk: ~0.25 ms a command.
+        lo, hi = JOINT_LIMITS
+        params = self.config.params
+        ahead = np.array([0.0, CAMERA_PERIOD])
+        q_at = np.clip(q + qd * ahead[:, None] + self._theta0, lo, hi) - self._theta0
+        try:
+            margin = np.min(boundary_margin(params, fk(params, q_at)), axis=-1)
+        except UnreachablePoseError:
+            margin = np.full(2, -np.inf)
+        for k in range(2):
+            if not margin[k] >= MIN_BOUNDARY_MARGIN:
+                raise UnreachableTrajectoryError(
+                    f"joint reference q = {np.round(q_at[k], 5).tolist()} rad at t = "
+                    f"{self.t + ahead[k]:.4f} s puts the platform "
+                    f"{'outside' if margin[k] < 0 else 'within %.1f mm of' % (margin[k] * 1e3)} "
+                    "the workspace boundary (the mechanism cannot follow it); command joint "
+                    f"targets at least {MIN_BOUNDARY_MARGIN * 1e3:.0f} mm inside the workspace",
+                    self.t + float(ahead[k]), tuple(q_at[k].tolist()),
+                )
+        self._cmd_q = q.tolist()
+        self._cmd_qd = qd.tolist()
+        self._cmd_step = self._steps
+
+    def advance(self, n_steps: int) -> None:
+        """Step the physics ``n_steps`` times with the servo following the joint ramp."""
+        cfg = self.config
+        dt = cfg.time_step
+        vmax_step = cfg.mechanism.max_velocity * dt
+        lo, hi = JOINT_LIMITS
+        th0 = self._theta0.tolist()
+        ref = self._theta_ref
+        cq, cqd = self._cmd_q, self._cmd_qd
+        drive, step = self.mechanism.drive, pb.stepSimulation
+        client = self.client
+        for _ in range(n_steps):
+            self._steps += 1
+            elapsed = (self._steps - self._cmd_step) * dt
+            target, rate = [0.0] * 3, [0.0] * 3
+            for i in range(3):
+                want = cq[i] + cqd[i] * elapsed + th0[i]
+                if want < lo or want > hi:
+                    want = lo if want < lo else hi
+                    self._limit_hits += 1
+                move = want - ref[i]
+                if move > vmax_step:
+                    move = vmax_step
+                elif move < -vmax_step:
+                    move = -vmax_step
+                ref[i] += move
+                rate[i] = move / dt
+                target[i] = ref[i]
+            drive(target, rate)
+            step(physicsClientId=client)
+        self._check_intact()
+
+    def _check_intact(self) -> None:
+        _, orn = pb.getBasePositionAndOrientation(self.mechanism.platform, physicsClientId=self.client)
+        tilt = 2 * math.asin(min(1.0, math.sqrt(orn[0] ** 2 + orn[1] ** 2 + orn[2] ** 2)))
+        if not math.isfinite(tilt) or tilt > _TILT_FAULT:
+            raise MechanismError(f"the mechanism came apart at t = {self.t:.4f} s (platform "
+                                 f"rotated {math.degrees(tilt):.3g} deg); the joint commands drove "
+                                 "it beyond its limits")
+
+    # ------------------------------------------------------------ sensors
+    def read_resolvers(self) -> ResolverReading:
+        theta = self.mechanism.theta()
+        q = self.config.resolver.read(theta, self._theta0, self._resolver_rng)
+        q.setflags(write=False)
+        return ResolverReading(self.t, q)
+
+    def camera_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """True camera pose: ``R_world_cam`` (3x3) and optical centre ``t_world_cam`` (m)."""
+        P, R = self.mechanism.platform_pose()
+        return R @ self._true_mount.R_robot_cam, P + R @ self._true_mount.offset
+
+    def next_frame(self, window: Window | None = None) -> Frame:
+        cfg = self.config
+        window = Window.full(cfg.camera) if window is None else window
+        if (window.u0 < 0 or window.v0 < 0 or window.u0 + window.width > cfg.camera.width
+                or window.v0 + window.height > cfg.camera.height):
+            raise SimError(f"window {window} does not fit the {cfg.camera.width}x{cfg.camera.height} "
+                           "sensor")
+        self.advance(cfg.steps_per_frame - self._steps % cfg.steps_per_frame)
+        self._frame_index = self._steps // cfg.steps_per_frame
+        reading = self.read_resolvers()
+        if self._renderer is not None:
+            self._ball.move(self.ball_position())
+            R_wc, t_wc = self.camera_pose()
+            image = self._renderer.render(R_wc, t_wc, window, self._camera_rng)
+        else:
+            image = np.zeros((0, 0), dtype=np.uint8)
+        return Frame(reading.t, image, window, reading.q, self._frame_index)
+
+
+class SimRobot:
+    """The world as the onboard software sees it: a :class:`delta.interfaces.RobotInterface`.
+
+    Attributes
+    ----------
+    camera : Camera
+        The camera's intrinsics and distortion.
+    mount : CameraMount
+        The *design* camera mount (the true offset differs; see :class:`Truth`).
+    frame_period : float
+        Camera period (s).
+    """
+
+    def __init__(self, world: World) -> None:
+        self._world = world
+        self.camera = world.config.camera
+        self.mount = world.config.mount
+        self.frame_period = CAMERA_PERIOD
+
+    def read_resolvers(self) -> ResolverReading:
+        """Resolver readings ``q`` (rad) now: quantised, noisy, offset by the true theta0."""
+        return self._world.read_resolvers()
+
+    def command_joints(self, q_ref: np.ndarray, qd_ref: np.ndarray | None = None) -> None:
+        """Set the joint reference ramp ``q_ref + qd_ref (t - t_now)`` (rad, rad/s).
+
+        The drives follow it within their velocity limit and torque limit; a
+        reference beyond the joint limits is clamped to them (counted in
+        ``World.limit_hits``).
+
+        Raises
+        ------
+        UnreachableTrajectoryError
+            If the reference (now or one frame ahead) has no assembly or lies
+            within :data:`MIN_BOUNDARY_MARGIN` of the workspace boundary.
+        SimError
+            If the command is not three finite numbers.
+        """
+        self._world.command(q_ref, qd_ref)
+
+    def next_frame(self, window: Window | None = None) -> Frame:
+        """Step to the next 120 Hz exposure; latch the resolvers; render ``window`` (default full)."""
+        return self._world.next_frame(window)
+
+
+class Truth:
+    """Ground truth of a :class:`World`, for scoring and tests — never for the controller."""
+
+    def __init__(self, world: World) -> None:
+        self._world = world
+        self.params: DeltaParams = world.config.params
+        self.mount: CameraMount = world.config.true_mount
+
+    @property
+    def t(self) -> float:
+        """Simulated time (s)."""
+        return self._world.t
+
+    def theta(self) -> np.ndarray:
+        """True geometric arm angles (rad), shape (3,)."""
+        return self._world.mechanism.theta()
+
+    def q(self) -> np.ndarray:
+        """Exact resolver-coordinate angles ``theta - theta0`` (rad), no quantisation or noise."""
+        return self.theta() - self.params.theta0
+
+    def platform_position(self) -> np.ndarray:
+        """True platform centre P (m), shape (3,)."""
+        return self._world.mechanism.platform_pose()[0]
+
+    def platform_rotation(self) -> np.ndarray:
+        """True platform orientation R_robot_platform (3x3)."""
+        return self._world.mechanism.platform_pose()[1]
+
+    def platform_velocity(self) -> np.ndarray:
+        """True platform velocity (m/s), shape (3,)."""
+        return self._world.mechanism.platform_velocity()
+
+    def camera_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """True camera pose in the robot frame: ``R_robot_cam`` (3x3), optical centre (m)."""
+        return self._world.camera_pose()
+
+    def ball_position(self, t: float | None = None) -> np.ndarray:
+        """True ball centre (m) at time t (s; default now)."""
+        return self._world.ball_position(t)
+
+    def ball_velocity(self, t: float | None = None) -> np.ndarray:
+        """True ball velocity (m/s) at time t (s; default now)."""
+        return self._world.ball_velocity(t)
+
+    def ball_in_camera(self) -> np.ndarray:
+        """True ball centre in the camera frame (m), shape (3,), now."""
+        R, c = self._world.camera_pose()
+        return R.T @ (self.ball_position() - c)
