@@ -1,0 +1,206 @@
+"""The calibration report: Table 1, errors vs standard errors, residuals, held-out accuracy.
+
+Everything is computed in SI and shown in mm and degrees (like the paper's
+Table 1). When a truth is known (simulation) it is used only here, to score.
+
+Held-out position accuracy: joint readings of poses that took no part in the
+fit are put through the forward kinematics of the nominal and the calibrated
+parameters and compared with the truth's forward kinematics (where the robot
+actually is for those readings).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from calibration import model
+from calibration.data import CalibrationData
+from calibration.solver import CalibrationResult
+from delta.kinematics import fk
+from delta.params import DeltaParams
+from delta.table import table1_text
+
+
+def _unit(name: str) -> tuple[str, float]:
+    return ("deg", float(np.rad2deg(1.0))) if model.is_angle(name) else ("mm", 1e3)
+
+
+def heldout_errors(sets: dict[str, DeltaParams], truth: DeltaParams, q: np.ndarray) -> dict:
+    """Position error |fk(set, q) - fk(truth, q)| for each set (m): RMS, max, mean vector.
+
+    Parameters
+    ----------
+    q : array-like, shape (n, 3)
+        Held-out absolute resolver readings (rad).
+    """
+    q = np.asarray(q, dtype=float)
+    P_true = fk(truth, q)
+    out = {"n_poses": len(q)}
+    for name, params in sets.items():
+        err = fk(params, q) - P_true
+        norm = np.linalg.norm(err, axis=1)
+        out[name] = {"rms_mm": float(np.sqrt(np.mean(norm**2)) * 1e3), "max_mm": float(norm.max() * 1e3),
+                     "mean_xyz_mm": (err.mean(axis=0) * 1e3).tolist()}
+    return out
+
+
+def _misfit_stats(m: np.ndarray) -> dict:
+    return {"rms_mm": float(np.sqrt(np.mean(m**2)) * 1e3), "max_abs_mm": float(np.max(np.abs(m)) * 1e3),
+            "per_leg_rms_mm": (np.sqrt(np.mean(m**2, axis=0)) * 1e3).tolist()}
+
+
+def build_report(
+    result: CalibrationResult,
+    data: CalibrationData,
+    nominal: DeltaParams,
+    *,
+    truth: DeltaParams | None = None,
+    truth_P0: np.ndarray | None = None,
+    heldout: dict | None = None,
+    observability: dict | None = None,
+    timings: dict | None = None,
+    settings: dict | None = None,
+) -> dict:
+    """The report as a JSON-ready dict (mm and degrees in the ``parameters`` table)."""
+    truth_U = None
+    if truth is not None:
+        P0_t = fk(truth, data.q[data.reference]) if truth_P0 is None else np.asarray(truth_P0)
+        truth_U = model.pack(truth, P0_t, result.free)
+    rows = []
+    for j, name in enumerate(result.names):
+        unit, s = _unit(name)
+        row = {"name": name, "unit": unit, "nominal": result.U_initial[j] * s, "calibrated": result.U[j] * s,
+               "std_error": result.std_errors[j] * s, "std_error_residual": result.std_errors_residual[j] * s}
+        if truth_U is not None:
+            err = (result.U[j] - truth_U[j]) * s
+            row.update(truth=truth_U[j] * s, error=err,
+                       error_over_std=err / row["std_error"] if row["std_error"] > 0 else None,
+                       error_over_std_residual=(err / row["std_error_residual"]
+                                                if row["std_error_residual"] > 0 else None))
+        rows.append({k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in row.items()})
+    report = {
+        "solver": result.solver,
+        "converged": result.converged,
+        "message": result.message,
+        "solve_time_s": result.solve_time,
+        "n_poses": data.n_poses,
+        "n_images_per_pose": {"min": int(data.n_images.min()), "median": float(np.median(data.n_images)),
+                              "max": int(data.n_images.max())},
+        "skipped": [{"index": s.index, "reason": s.reason} for s in data.skipped],
+        "parameters": rows,
+        "calibrated_params_si": result.params.as_dict(),
+        "P0_m": result.P0.tolist(),
+        "residuals": {"unit": "forearm-length misfit Gamma/(2b)",
+                      "before": _misfit_stats(result.misfit_initial),
+                      "after": _misfit_stats(result.misfit_final)},
+        "iterations": [{"iteration": it.iteration, "cost_m4": it.cost, "rms_misfit_mm": it.rms_misfit * 1e3,
+                        "step_m": it.step} for it in result.iterations],
+        "std_error_note": "std_error: measured per-pose vision/resolver spread propagated through the "
+                          "residuals (sandwich J+ W J+T); std_error_residual: residual variance "
+                          "s^2 (J^T J)^-1. Neither includes vision biases.",
+    }
+    if truth_U is not None:
+        err = result.U - truth_U
+        report["max_abs_error"] = {
+            f: float(np.max(np.abs(err[[result.names.index(f"{f}{i}") for i in (1, 2, 3)]]))
+                     * _unit(f"{f}1")[1])
+            for f in result.free
+        }
+        report["max_abs_error"]["P0_mm"] = float(np.max(np.abs(err[-3:])) * 1e3)
+        report["truth_params_si"] = truth.as_dict()
+    for key, value in (("heldout", heldout), ("observability", observability), ("timings", timings),
+                       ("settings", settings)):
+        if value is not None:
+            report[key] = value
+    return report
+
+
+def _fmt(v, nd=4) -> str:
+    return "" if v is None else f"{v:.{nd}f}"
+
+
+def report_markdown(report: dict, nominal: DeltaParams, calibrated: DeltaParams,
+                    truth: DeltaParams | None = None, observability_md: str | None = None) -> str:
+    """The human-readable report (Markdown)."""
+    cols = {"nominal": nominal, "calibrated": calibrated}
+    p0 = {"calibrated": np.asarray(report["P0_m"])}
+    if truth is not None:
+        cols["as-built"] = truth
+    lines = ["# Kinematic calibration report", "",
+             f"Solver `{report['solver']}`: {report['message']}; "
+             f"solve {report['solve_time_s'] * 1e3:.1f} ms.",
+             f"Poses used: {report['n_poses']} (images per pose: median "
+             f"{report['n_images_per_pose']['median']:g}, min {report['n_images_per_pose']['min']}); "
+             f"skipped: {len(report['skipped'])}.", ""]
+    for s in report["skipped"]:
+        lines.append(f"- skipped pose {s['index']}: {s['reason']}")
+    lines += ["", "## Table 1 layout (mm, deg)", "", table1_text(cols, p0), "",
+              "## Per parameter", "",
+              "| parameter | nominal | calibrated | std err (spread) | std err (residual) |"
+              + (" as-built | error | error / std err |" if truth is not None else ""),
+              "|---|---:|---:|---:|---:|" + ("---:|---:|---:|" if truth is not None else "")]
+    for r in report["parameters"]:
+        line = (f"| {r['name']} [{r['unit']}] | {_fmt(r['nominal'])} | {_fmt(r['calibrated'])} | "
+                f"{_fmt(r['std_error'], 5)} | {_fmt(r['std_error_residual'], 5)} |")
+        if truth is not None:
+            line += f" {_fmt(r['truth'])} | {_fmt(r['error'], 5)} | {_fmt(r['error_over_std'], 2)} |"
+        lines.append(line)
+    res = report["residuals"]
+    lines += ["", "## Residuals (forearm-length misfit Gamma/(2b))", "",
+              f"before (nominal): RMS {res['before']['rms_mm']:.4f} mm, "
+              f"max {res['before']['max_abs_mm']:.4f} mm",
+              f"after (calibrated): RMS {res['after']['rms_mm']:.5f} mm, "
+              f"max {res['after']['max_abs_mm']:.5f} mm",
+              ""]
+    if "max_abs_error" in report:
+        m = report["max_abs_error"]
+        lines += ["## Errors against the as-built truth", "",
+                  ", ".join(f"max |Δ{k}| = {v:.4f} {'deg' if k == 'theta0' else 'mm'}"
+                            for k, v in m.items() if k != "P0_mm") + f", max |ΔP0| = {m['P0_mm']:.4f} mm", ""]
+    if "heldout" in report:
+        lines += ["## Held-out position accuracy (FK vs the as-built robot)", ""]
+        for group, h in report["heldout"].items():
+            cells = [f"{k} RMS {v['rms_mm']:.4f} mm (max {v['max_mm']:.4f})"
+                     for k, v in h.items() if k != "n_poses"]
+            lines.append(f"- {group} ({h['n_poses']} poses): " + "; ".join(cells))
+        lines.append("")
+    if observability_md:
+        lines += ["## Observability", "", observability_md, ""]
+    if "timings" in report:
+        lines += ["## Timings", "", ", ".join(f"{k} {v:.3f} s" if isinstance(v, float) else f"{k} {v}"
+                                             for k, v in report["timings"].items()), ""]
+    lines += ["## Iterations", "", "| it | RMS misfit [mm] | step [m] |", "|---:|---:|---:|"]
+    lines += [f"| {it['iteration']} | {it['rms_misfit_mm']:.6g} | {it['step_m']:.3g} |"
+              for it in report["iterations"]]
+    lines += ["", report["std_error_note"], ""]
+    return "\n".join(lines)
+
+
+def write_outputs(out_dir: str | Path, result: CalibrationResult, report: dict, markdown: str,
+                  data: CalibrationData | None = None) -> dict[str, Path]:
+    """Write ``calibrated.json`` (DeltaParams file), ``calibration.json``, ``calibration.md``
+    and, when given, the raw ``calibration_data.json``. Returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"calibrated": out / "calibrated.json", "report_json": out / "calibration.json",
+             "report_md": out / "calibration.md"}
+    result.params.to_json(paths["calibrated"])
+    tmp = paths["report_json"].with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(report, indent=2, allow_nan=False, default=_json_default) + "\n")
+    tmp.replace(paths["report_json"])
+    paths["report_md"].write_text(markdown)
+    if data is not None:
+        paths["data"] = out / "calibration_data.json"
+        data.save(paths["data"])
+    return paths
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")

@@ -1,0 +1,33 @@
+"""Observability of the full parameter set (QR with pivoting, SVD)."""
+
+import numpy as np
+from calib_fakes import pose_set
+
+from calibration.observability import analyse, observability_text
+from calibration.poses import DEFAULT_BALL
+from calibration.synthetic import synthetic_data
+from delta import DeltaParams
+
+
+def test_full_set_loses_exactly_the_H_columns():
+    data = synthetic_data(DeltaParams.table1(), pose_set(300, 1).q, DEFAULT_BALL)
+    rep = analyse(data, DeltaParams.nominal())
+    assert len(rep.names) == 21 and rep.rank == 18
+    dropped = sorted(n for n, _ in rep.not_identifiable)
+    # H_i and h_i enter only as H_i - h_i: QR keeps one of each pair. Which one it
+    # drops is a tie broken by rounding; either way its partner must be named.
+    assert len(dropped) == 3 and all(n[0] in "Hh" for n in dropped)
+    assert sorted(n[-1] for n in dropped) == ["1", "2", "3"]
+    np.testing.assert_allclose(rep.h_H_correlation, -1.0, atol=1e-12)
+    assert "only as H" in rep.not_identifiable[0][1]
+    paper = rep.studies["paper (a,b,h,theta0 + P0)"]
+    with_phi = rep.studies["with phi (a,b,h,theta0,phi + P0)"]
+    assert paper.rank == 15 and with_phi.rank == 18
+    assert np.all(np.isfinite(paper.std_errors))
+    assert not np.all(np.isfinite(rep.studies["full (a,b,h,theta0,H,phi + P0)"].std_errors))
+    # Adding phi never makes the other parameters better determined.
+    assert with_phi.condition_scaled >= paper.condition_scaled * 0.999
+    text = observability_text(rep)
+    assert "rank 18" in text and ("H1" in text or "h1" in text)
+    d = rep.as_dict()
+    assert d["rank"] == 18 and d["n_unknowns"] == 21
