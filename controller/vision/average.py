@@ -1,0 +1,100 @@
+"""One ball position from N images (the paper averages 500), with its spread.
+
+Frames whose measurement raised a :class:`VisionError`, was flagged, or lies
+far from the others (more than ``OUTLIER_SIGMAS`` robust sigmas from the
+median on any axis) are rejected and counted; the rest are averaged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller.vision.errors import BallNotVisibleError, VisionError
+from controller.vision.measure import BallMeasurement, measure_ball
+from delta.camera import Camera
+from delta.interfaces import Window
+
+#: Measurements farther than this many robust sigmas from the median are rejected.
+OUTLIER_SIGMAS = 5.0
+
+
+@dataclass(frozen=True)
+class AveragedMeasurement:
+    """The mean of many measurements of a still ball.
+
+    Attributes
+    ----------
+    position : ndarray, shape (3,)
+        Mean ball centre (m, camera frame).
+    std : ndarray, shape (3,)
+        Sample standard deviation of one measurement, per axis (m, ddof=1;
+        0 for a single measurement).
+    sem : ndarray, shape (3,)
+        Standard error of the mean, ``std / sqrt(n_used)`` (m).
+    n_used : int
+        Measurements averaged.
+    n_rejected : int
+        Frames rejected (errors, flags, outliers).
+    """
+
+    position: np.ndarray
+    std: np.ndarray
+    sem: np.ndarray
+    n_used: int
+    n_rejected: int
+
+
+def average_measurements(
+    measurements: Sequence[BallMeasurement | np.ndarray | None], *, accept_flagged: bool = False
+) -> AveragedMeasurement:
+    """Average measurements (or raw positions, shape (3,)); ``None`` entries count as rejected.
+
+    Raises
+    ------
+    BallNotVisibleError
+        If no measurement survives the rejection.
+    """
+    positions, rejected = [], 0
+    for m in measurements:
+        if m is None:
+            rejected += 1
+        elif isinstance(m, BallMeasurement):
+            if m.ok or accept_flagged:
+                positions.append(m.position)
+            else:
+                rejected += 1
+        else:
+            positions.append(np.asarray(m, dtype=float).reshape(3))
+    if not positions:
+        raise BallNotVisibleError(f"none of {len(measurements)} frames gave a usable ball measurement")
+    p = np.array(positions)
+    med = np.median(p, axis=0)
+    mad = 1.4826 * np.median(np.abs(p - med), axis=0)
+    # A floor (1 um) so identical noiseless measurements are not all "outliers".
+    keep = np.all(np.abs(p - med) <= OUTLIER_SIGMAS * np.maximum(mad, 1e-6), axis=1)
+    p = p[keep]
+    rejected += int((~keep).sum())
+    n = len(p)
+    std = p.std(axis=0, ddof=1) if n > 1 else np.zeros(3)
+    return AveragedMeasurement(position=p.mean(axis=0), std=std, sem=std / np.sqrt(n), n_used=n,
+                               n_rejected=rejected)
+
+
+def measure_many(
+    images: Iterable[np.ndarray],
+    camera: Camera,
+    radius: float,
+    method: str = "exact",
+    roi: Window | None = None,
+) -> AveragedMeasurement:
+    """Measure each image (all from one window) and average; frames that raise are rejected."""
+    results: list[BallMeasurement | None] = []
+    for img in images:
+        try:
+            results.append(measure_ball(img, camera, radius, method=method, roi=roi))
+        except VisionError:
+            results.append(None)
+    return average_measurements(results)

@@ -1,0 +1,337 @@
+"""Find the ball's blob and its sub-pixel edge points in a camera image.
+
+Pipeline (all in the pixels of the given image, offsets added at the end):
+
+1. Validate the image (uint8, grey (H, W) or RGB (H, W, 3), matching the
+   window) and convert RGB to grey.
+2. Coarse detection on a downsampled copy (full frames only): the background
+   level is the median of the image's outer frame of pixels, the polarity
+   (bright ball on dark ground or the reverse) is the side of the larger
+   excursion, the blob is the largest connected component beyond half that
+   excursion. No excursion -> :class:`BallNotVisibleError`; a second
+   component of comparable size -> :class:`MultipleBlobsError`.
+3. In a small patch around the blob, *local* levels: background from the
+   patch's outer frame, foreground from the blob's core; threshold at the
+   middle, outer contour (``cv2.findContours``), initial ellipse
+   (``cv2.fitEllipse``). A contour touching the image edge ->
+   :class:`BallTouchesBorderError`.
+4. Sub-pixel edges: rays from the ellipse centre, sampled across the expected
+   edge with one vectorised ``cv2.remap`` (bilinear); on each ray the
+   outermost crossing of that ray's own (inside + outside) / 2 level locates
+   the edge, and the integral of the normalised profile around it places it
+   to a small fraction of a pixel; a curvature term undoes the inward shift
+   that blur gives a curved edge. Rays whose levels are far from the others'
+   (a specular spot, an occluder, a neighbouring object) are dropped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import cv2
+import numpy as np
+
+from controller.vision.errors import (
+    BallNotVisibleError,
+    BallTouchesBorderError,
+    InvalidImageError,
+    MultipleBlobsError,
+)
+from delta.camera import Camera
+from delta.interfaces import Window
+
+#: Minimum ball/background contrast (grey levels) for a detection.
+MIN_CONTRAST = 20.0
+#: Minimum contrast in units of the background noise (robust sigma).
+MIN_CONTRAST_SIGMAS = 8.0
+#: A second blob at least this fraction of the largest one's area is "another ball".
+SECOND_BLOB_FRACTION = 0.05
+#: Smallest apparent ball radius (px) the sub-pixel edge finder is built for.
+MIN_RADIUS_PX = 4.0
+#: Half-length (px) of each edge profile either side of the initial ellipse.
+PROFILE_HALF_LENGTH = 4.0
+#: Half-width (samples) of the window the edge "ink" is integrated over: 2 px,
+#: wider than the edge's blur (pixel box 0.5 px + bilinear tent 1 px).
+EDGE_WINDOW_SAMPLES = 8
+#: Variance (px^2) of the blur between the scene and the sampled profiles:
+#: pixel area integration (box, 1/12) plus bilinear interpolation (tent, 1/6).
+EDGE_BLUR_VARIANCE = 1.0 / 12.0 + 1.0 / 6.0
+#: Spacing (px) of the samples along a profile.
+PROFILE_STEP = 0.25
+_STEPS = np.arange(-PROFILE_HALF_LENGTH, PROFILE_HALF_LENGTH + 1e-9, PROFILE_STEP)
+#: Rays whose inside level differs from the median by more than this fraction
+#: of the contrast are dropped (specular spot, occluder).
+LEVEL_OUTLIER_FRACTION = 0.25
+
+
+@dataclass(frozen=True)
+class EdgeScan:
+    """The ball's edge as found in one image.
+
+    Attributes
+    ----------
+    points : ndarray, shape (n, 2)
+        Sub-pixel edge points in *distorted* full-sensor pixels.
+    n_rays : int
+        Rays cast; ``n_rays - len(points)`` were dropped.
+    polarity : int
+        +1 for a ball brighter than the background, -1 for darker.
+    background, foreground : float
+        Local grey levels around and inside the blob.
+    noise_sigma : float
+        Robust estimate of the background noise (grey levels).
+    blob_center : ndarray, shape (2,)
+        Centroid of the thresholded blob (distorted full-sensor px).
+    blob_radius : float
+        sqrt(area / pi) of the thresholded blob (px).
+    """
+
+    points: np.ndarray
+    n_rays: int
+    polarity: int
+    background: float
+    foreground: float
+    noise_sigma: float
+    blob_center: np.ndarray
+    blob_radius: float
+
+
+def as_grey(image: np.ndarray, camera: Camera, roi: Window | None) -> np.ndarray:
+    """Validate ``image`` and return it as a C-contiguous uint8 (H, W) array.
+
+    Raises
+    ------
+    InvalidImageError
+        Wrong type, dtype or shape, or a shape that does not match ``roi``
+        (or the camera's full frame when ``roi`` is None), or a window that
+        does not lie on the sensor.
+    """
+    if not isinstance(image, np.ndarray):
+        raise InvalidImageError(f"image must be a numpy array, got {type(image).__name__}")
+    if image.dtype != np.uint8:
+        raise InvalidImageError(f"image must be uint8 (as the camera delivers it), got dtype {image.dtype}")
+    if image.ndim == 3 and image.shape[2] == 3:
+        grey = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2GRAY)
+    elif image.ndim == 2:
+        grey = np.ascontiguousarray(image)
+    else:
+        raise InvalidImageError(f"image must have shape (H, W) or (H, W, 3), got {image.shape}")
+    win = roi if roi is not None else Window.full(camera)
+    if grey.shape != (win.height, win.width):
+        where = (
+            "the window" if roi is not None else "the camera's full frame (pass roi=Window(...) for a crop)"
+        )
+        raise InvalidImageError(
+            f"image shape {grey.shape} does not match {where}: expected ({win.height}, {win.width})"
+        )
+    if win.u0 < 0 or win.v0 < 0 or win.u0 + win.width > camera.width or win.v0 + win.height > camera.height:
+        raise InvalidImageError(f"window {win} does not lie on the {camera.width}x{camera.height} sensor")
+    if min(grey.shape) < 8:
+        raise InvalidImageError(f"image {grey.shape} is too small to hold a ball (needs >= 8x8 px)")
+    return grey
+
+
+def _frame_pixels(img: np.ndarray) -> np.ndarray:
+    """The outer one-pixel frame of a 2-D array, as a flat array."""
+    return np.concatenate([img[0], img[-1], img[1:-1, 0], img[1:-1, -1]])
+
+
+def _median(values: np.ndarray) -> float:
+    """Median (upper middle element for an even count): ``np.median`` costs 6x more here."""
+    n = values.size
+    return float(np.partition(values, n // 2)[n // 2])
+
+
+def _levels(img: np.ndarray) -> tuple[float, float, int, float]:
+    """Background level, noise sigma, polarity and excursion (grey levels) of ``img``.
+
+    The background is read from the image's outer frame of pixels, which a
+    ball that is fully in view does not touch, even when it fills most of a
+    small window.
+    """
+    frame = _frame_pixels(img).astype(np.float32)
+    bg = _median(frame)
+    # 1.4826 MAD: the Gaussian sigma; a floor of 0.5 for noiseless images.
+    sigma = max(1.4826 * _median(np.abs(frame - bg)), 0.5)
+    lo, hi, _, _ = cv2.minMaxLoc(img)
+    if hi - bg >= bg - lo:
+        return bg, sigma, 1, hi - bg
+    return bg, sigma, -1, bg - lo
+
+
+def _blobs(img: np.ndarray, level: float, polarity: int) -> list[np.ndarray]:
+    """Outer contours of the regions beyond ``level`` (brighter if polarity > 0), largest first."""
+    mode = cv2.THRESH_BINARY if polarity > 0 else cv2.THRESH_BINARY_INV
+    _, mask = cv2.threshold(img, level, 255, mode)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if len(contours) > 1:
+        contours = sorted(contours, key=lambda c: -cv2.contourArea(c) - len(c))
+    return list(contours)
+
+
+def _coarse_blob(grey: np.ndarray) -> tuple[tuple[int, int, int, int], int, float, float]:
+    """Bounding box (x, y, w, h) of the ball's blob in ``grey``, with polarity, background, sigma.
+
+    The sigma is that of the (possibly downsampled) search image.
+    """
+    h, w = grey.shape
+    # Downsample big images so the whole-frame search stays cheap (~50 us);
+    # a 4x4 block average keeps balls >= 8 px across as clear blobs.
+    k = 4 if min(h, w) >= 160 else 1
+    small = cv2.resize(grey, (w // k, h // k), interpolation=cv2.INTER_AREA) if k > 1 else grey
+    bg, sigma, polarity, excursion = _levels(small)
+    need = max(MIN_CONTRAST, MIN_CONTRAST_SIGMAS * sigma)
+    if excursion < need:
+        lo, hi, _, _ = cv2.minMaxLoc(grey)
+        kind = "uniform" if hi - lo < 1 else "low-contrast"
+        raise BallNotVisibleError(
+            f"no ball in view: {kind} image (grey {lo:.0f}..{hi:.0f}, background {bg:.0f}); "
+            f"a ball needs >= {need:.0f} grey levels of contrast"
+        )
+    # A third of the excursion: a specular spot brighter than the ball must
+    # not hide the ball's body.
+    contours = _blobs(small, bg + polarity * max(excursion / 3, need / 2), polarity)
+    if not contours:
+        raise BallNotVisibleError("no ball in view: no blob beyond the background level")
+    areas = [max(cv2.contourArea(c), 1.0) for c in contours[:2]]
+    if len(areas) > 1 and areas[1] >= max(SECOND_BLOB_FRACTION * areas[0], 2):
+        raise MultipleBlobsError(
+            f"{len(contours)} blobs in view (areas ~{areas[0] * k * k:.0f} and "
+            f"~{areas[1] * k * k:.0f} px^2): which is the ball is ambiguous; "
+            "measure in a window around the expected ball"
+        )
+    x, y, bw, bh = (int(v) * k for v in cv2.boundingRect(contours[0]))
+    return (x, y, bw + k, bh + k), polarity, bg, sigma
+
+
+@lru_cache(maxsize=64)
+def _ray_table(n_rays: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Angles, cosines and sines of ``n_rays`` equally spaced rays."""
+    t = np.linspace(0.0, 2 * np.pi, n_rays, endpoint=False)
+    return t, np.cos(t), np.sin(t)
+
+
+def scan_edges(
+    grey: np.ndarray,
+    offset: tuple[int, int] = (0, 0),
+    n_rays: int | None = None,
+    blur_variance: float = EDGE_BLUR_VARIANCE,
+) -> EdgeScan:
+    """Sub-pixel edge points of the single ball in ``grey``.
+
+    Parameters
+    ----------
+    grey : ndarray, uint8, shape (H, W)
+        A validated grey image (see :func:`as_grey`).
+    offset : (int, int)
+        Full-sensor pixel (u0, v0) of ``grey[0, 0]``.
+    n_rays : int or None
+        Number of rays; None picks about one per pixel of circumference.
+    blur_variance : float
+        Variance (px^2) of the image blur plus bilinear sampling, for the
+        curvature correction of the edge (see ``EDGE_BLUR_VARIANCE``).
+
+    Raises
+    ------
+    BallNotVisibleError, MultipleBlobsError, BallTouchesBorderError
+        See the module docstring.
+    """
+    (bx, by, bw, bh), polarity, bg, sigma = _coarse_blob(grey)
+    h, w = grey.shape
+    if min(h, w) >= 160:
+        # Full frame: local levels and contour in a patch around the blob.
+        pad = 6 + max(bw, bh) // 8
+        x0, y0 = max(bx - pad, 0), max(by - pad, 0)
+        patch = grey[y0 : min(by + bh + pad, h), x0 : min(bx + bw + pad, w)]
+        ring = _frame_pixels(patch).astype(np.float32)
+        bg = _median(ring)
+        sigma = 1.4826 * _median(np.abs(ring - bg))
+    else:
+        # A window is already local: its frame is the blob's neighbourhood.
+        x0 = y0 = 0
+        patch = grey
+    lo, hi, _, _ = cv2.minMaxLoc(patch)
+    excursion = hi - bg if polarity > 0 else bg - lo
+    contours = _blobs(patch, bg + polarity * excursion / 3, polarity)
+    if not contours:
+        raise BallNotVisibleError("no ball in view: the blob vanished at full resolution")
+    contour = contours[0]
+    cx0, cy0, cw, ch = cv2.boundingRect(contour)
+    u_lo, v_lo = cx0 + x0, cy0 + y0
+    if u_lo == 0 or v_lo == 0 or u_lo + cw >= w or v_lo + ch >= h:
+        raise BallTouchesBorderError(
+            f"the ball's blob (pixels {offset[0] + u_lo}..{offset[0] + u_lo + cw - 1} x "
+            f"{offset[1] + v_lo}..{offset[1] + v_lo + ch - 1}) touches the image edge: it is cut "
+            "off; move the window or wait until the ball is fully in view"
+        )
+    m = cv2.moments(contour)
+    if len(contour) < 5 or m["m00"] < np.pi * MIN_RADIUS_PX**2:
+        raise BallNotVisibleError(
+            f"the blob is too small for a ball (area {m['m00']:.1f} px^2, "
+            f"needs a radius >= {MIN_RADIUS_PX} px)"
+        )
+    (ecx, ecy), (d1, d2), ang = cv2.fitEllipse(contour)
+    # Foreground: the blob core (inner 40 % of the ellipse), robust to a specular spot.
+    core = patch[int(ecy - d2 / 5) : int(ecy + d2 / 5) + 1, int(ecx - d1 / 5) : int(ecx + d1 / 5) + 1]
+    fg = _median(core.ravel()) if core.size else float(hi if polarity > 0 else lo)
+
+    # Rays from the ellipse centre, sampled across the expected edge.
+    semi_a, semi_b, phi = d1 / 2, d2 / 2, np.deg2rad(ang)
+    if n_rays is None:
+        n_rays = int(np.clip(np.pi * (semi_a + semi_b), 48, 256))
+    t, ct, st = _ray_table(n_rays)
+    cp, sp = np.cos(phi), np.sin(phi)
+    cu, su = ct * cp + st * sp, st * cp - ct * sp  # cos, sin of (t - phi)
+    q = (cu / semi_a) ** 2 + (su / semi_b) ** 2
+    r_exp = 1.0 / np.sqrt(q)
+    s = r_exp[:, None] + _STEPS[None, :]
+    map_x = (s * ct[:, None] + ecx).astype(np.float32)
+    map_y = (s * st[:, None] + ecy).astype(np.float32)
+    prof = cv2.remap(patch, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    prof = prof.astype(np.float32) if polarity > 0 else -prof.astype(np.float32)
+    inside = prof[:, :4].sum(axis=1) * 0.25
+    outside = prof[:, -4:].sum(axis=1) * 0.25
+    contrast = polarity * (fg - bg)
+    span = inside - outside
+    # Drop rays whose levels are off (specular spot, occluder, neighbour).
+    good = (np.abs(inside - _median(inside)) < LEVEL_OUTLIER_FRACTION * contrast) & (
+        np.abs(outside - polarity * bg) < LEVEL_OUTLIER_FRACTION * contrast
+    )
+    # 0 outside .. 1 inside, with each ray's own levels (robust to shading).
+    nrm = (prof - outside[:, None]) / np.maximum(span, 1e-3)[:, None]
+    pos = nrm > 0.5
+    n = pos.shape[1]
+    k = n - 1 - np.argmax(pos[:, ::-1], axis=1)  # outermost sample above the half level
+    wdw = EDGE_WINDOW_SAMPLES
+    good &= (k >= wdw) & (k < n - 1 - wdw) & (span > 0.5 * contrast)
+    rows = np.flatnonzero(good)
+    lo_idx = k[rows] - wdw
+    # The edge is where a sharp step would put the same "ink": the integral of
+    # the normalised profile over a window around the crossing (trapezoid
+    # rule). Unlike the half-level crossing it has no error that depends on
+    # the edge's sub-pixel phase (up to 0.09 px for box-sampled pixels).
+    csum = np.cumsum(nrm[rows], axis=1)
+    hi_idx = lo_idx + 2 * wdw + 1
+    r_ = np.arange(len(rows))
+    seg_sum = csum[r_, hi_idx] - csum[r_, lo_idx] + nrm[rows, lo_idx]
+    ink = PROFILE_STEP * (seg_sum - 0.5 * (nrm[rows, lo_idx] + nrm[rows, hi_idx]))
+    # Blur moves a curved edge inwards by var / (2 rho), rho the radius of
+    # curvature (of the initial ellipse, at the ray's point): put it back.
+    rr = r_exp[rows]
+    a2, b2 = semi_a * semi_a, semi_b * semi_b
+    rho = (rr * rr * (a2 * su[rows] ** 2 / b2 + b2 * cu[rows] ** 2 / a2)) ** 1.5 / (semi_a * semi_b)
+    r_edge = s[rows, 0] + lo_idx * PROFILE_STEP + ink + blur_variance / (2 * rho)
+    pts = np.empty((len(rows), 2))
+    pts[:, 0] = r_edge * ct[rows] + (ecx + x0 + offset[0])
+    pts[:, 1] = r_edge * st[rows] + (ecy + y0 + offset[1])
+    return EdgeScan(
+        points=pts,
+        n_rays=n_rays,
+        polarity=polarity,
+        background=bg,
+        foreground=fg,
+        noise_sigma=sigma,
+        blob_center=np.array([m["m10"] / m["m00"] + x0 + offset[0], m["m01"] / m["m00"] + y0 + offset[1]]),
+        blob_radius=float(np.sqrt(m["m00"] / np.pi)),
+    )

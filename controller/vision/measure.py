@@ -1,0 +1,161 @@
+"""``measure_ball``: the ball's 3-D position from one camera image."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from controller.vision.conic import MAX_OUTLIER_FRACTION, ellipse_of, robust_fit
+from controller.vision.detect import as_grey, scan_edges
+from controller.vision.errors import BallOccludedError, InvalidImageError, UnknownMethodError
+from controller.vision.exact import cone_from_conic, sphere_from_cone
+from controller.vision.naive import measure_naive
+from controller.vision.paper import measure_paper
+from delta.camera import Camera, Ellipse
+from delta.interfaces import Window
+
+METHODS = ("exact", "paper", "naive")
+#: Fraction of lost edge points (dropped rays + outliers) above which a measurement is flagged.
+FLAG_OUTLIER_FRACTION = 0.05
+#: RMS edge residual (px) above which a measurement is flagged: noiseless
+#: images give ~0.01 px, sigma = 3 grey-level noise ~0.03-0.05 px.
+FLAG_RMS_PX = 0.15
+#: Cone asymmetry above which a measurement is flagged (noise gives < 1e-3).
+FLAG_ASYMMETRY = 0.01
+
+_UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-10)
+
+
+@dataclass(frozen=True)
+class BallMeasurement:
+    """One image's measurement of the ball.
+
+    Attributes
+    ----------
+    position : ndarray, shape (3,)
+        Ball centre in the camera frame (m).
+    method : str
+        ``"exact"``, ``"paper"`` or ``"naive"``.
+    ellipse : delta.camera.Ellipse
+        The silhouette ellipse fitted to the undistorted edge points (ideal
+        full-sensor px).
+    edge_points : ndarray, shape (n, 2)
+        The undistorted (ideal) full-sensor edge points the fit used (px).
+    residual_rms : float
+        RMS distance of those points to the ellipse (px).
+    n_rays : int
+        Edge rays cast.
+    n_rejected : int
+        Rays that gave no usable edge plus points rejected as outliers.
+    asymmetry : float
+        Relative difference of the back-projected cone's two across-axis
+        eigenvalues (0 for a perfect sphere image).
+    flags : tuple of str
+        Why the measurement is doubtful; empty when it is good.
+    """
+
+    position: np.ndarray
+    method: str
+    ellipse: Ellipse
+    edge_points: np.ndarray
+    residual_rms: float
+    n_rays: int
+    n_rejected: int
+    asymmetry: float
+    flags: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True when no quality check failed."""
+        return not self.flags
+
+
+def undistort_points(points: np.ndarray, camera: Camera) -> np.ndarray:
+    """Distorted full-sensor pixels (n, 2) -> ideal pinhole pixels (n, 2), iterated to 1e-10."""
+    src = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 1, 2)
+    K = camera.K
+    out = cv2.undistortPoints(src, K, camera.dist_coeffs, P=K, criteria=_UNDISTORT_CRITERIA)
+    return out.reshape(-1, 2)
+
+
+def measure_ball(
+    image: np.ndarray,
+    camera: Camera,
+    radius: float,
+    method: str = "exact",
+    roi: Window | None = None,
+) -> BallMeasurement:
+    """Measure the ball's centre in the camera frame from one image.
+
+    Parameters
+    ----------
+    image : ndarray, uint8, shape (H, W) or (H, W, 3)
+        Grey or RGB pixels as the camera delivers them (distorted).
+    camera : Camera
+        The camera model (intrinsics and distortion).
+    radius : float
+        The ball's radius (m).
+    method : {"exact", "paper", "naive"}
+        ``"exact"``: cone back-projection of the fitted conic; ``"paper"``:
+        section V, eqs. (9)-(22); ``"naive"``: depth from apparent size.
+    roi : Window or None
+        Where ``image`` sits on the sensor (None: ``image`` is the full frame).
+
+    Returns
+    -------
+    BallMeasurement
+
+    Raises
+    ------
+    InvalidImageError
+        Wrong dtype or shape, or a shape that does not match ``roi``.
+    BallNotVisibleError
+        No ball (uniform, all-black, all-white or low-contrast image).
+    MultipleBlobsError
+        More than one blob of ball size.
+    BallTouchesBorderError
+        The ball reaches the image edge.
+    BallOccludedError
+        Too much of the edge is not one sphere's ellipse.
+    UnknownMethodError
+        ``method`` not in ``METHODS``.
+    """
+    if method not in METHODS:
+        raise UnknownMethodError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    if not (np.isfinite(radius) and radius > 0):
+        raise InvalidImageError(f"ball radius must be a positive number of metres, got {radius!r}")
+    grey = as_grey(image, camera, roi)
+    offset = (roi.u0, roi.v0) if roi is not None else (0, 0)
+    scan = scan_edges(grey, offset)
+    ideal = undistort_points(scan.points, camera)
+    fit = robust_fit(ideal)
+    n_used = int(fit.inliers.sum())
+    n_rejected = scan.n_rays - n_used
+    if n_rejected > MAX_OUTLIER_FRACTION * scan.n_rays:
+        raise BallOccludedError(
+            f"{n_rejected} of {scan.n_rays} edge rays do not fit one ellipse "
+            f"(limit {MAX_OUTLIER_FRACTION:.0%}): the ball is occluded, merged with something or not round"
+        )
+    cone = cone_from_conic(fit.conic, camera)
+    exact_pos, asymmetry = sphere_from_cone(cone, radius)
+    ellipse = ellipse_of(fit.conic)
+    if method == "exact":
+        position = exact_pos
+    elif method == "paper":
+        position = measure_paper(cone, radius).position
+    else:
+        position = measure_naive(ellipse, camera, radius)
+    flags = []
+    if n_rejected > FLAG_OUTLIER_FRACTION * scan.n_rays:
+        flags.append(f"{n_rejected} of {scan.n_rays} edge rays rejected (partly occluded or specular?)")
+    if fit.rms > FLAG_RMS_PX:
+        flags.append(f"edge residual {fit.rms:.3f} px RMS > {FLAG_RMS_PX} px")
+    if asymmetry > FLAG_ASYMMETRY:
+        flags.append(f"silhouette is not a sphere's (cone asymmetry {asymmetry:.3g} > {FLAG_ASYMMETRY})")
+    return BallMeasurement(
+        position=position, method=method, ellipse=ellipse, edge_points=ideal[fit.inliers],
+        residual_rms=fit.rms, n_rays=scan.n_rays, n_rejected=n_rejected, asymmetry=asymmetry,
+        flags=tuple(flags),
+    )
