@@ -3,26 +3,43 @@
 Why not a tessellated sphere
 ----------------------------
 PyBullet's ``GEOM_SPHERE`` is a coarse tessellation whose silhouette is ~1.5 %
-too small. A finely tessellated mesh sphere fixes the size but not the cost:
-the tiny renderer pays ~0.3 us per triangle in view, so an icosphere fine
-enough for a 0.05 % silhouette (level 4, 5120 triangles) costs ~1.3 ms per
-render on its own — more than the whole window-render budget — and a level-3
-one (1280 triangles) still has a view-dependent silhouette.
+too small. A fine mesh sphere fixes the size but not the cost. Measured with
+the tiny renderer on this machine: ~0.3 us per triangle in the client (in view
+or not) and ~0.2 us per covered pixel (fragment). An icosphere fine enough for
+a 0.05 % silhouette (level 4, 5120 triangles) costs ~1.3 ms a render before a
+single pixel is drawn, and a ball 76 px across another ~1 ms of fragments —
+over the whole 1 ms window budget. And a point-sampled (aliased) edge biases
+the apparent size by up to 0.3 %, so it would need supersampling on top.
 
-What we do instead: an impostor
--------------------------------
-The image of a sphere (centre ``c``, radius R) seen from an eye ``e`` at
-distance ``d = |c - e|`` is the disc bounded by its tangent cone, of half-angle
-``asin(R / d)``. A flat disc of radius R, perpendicular to the eye–centre axis,
-placed at distance ``sqrt(d^2 - R^2)`` from the eye has *exactly* that cone. So
-the ball is a flat regular N-gon (double-sided, flat-lit it looks like a
-flat-lit sphere) that :func:`face_camera` orients and slides along the axis
-(by ``d - sqrt(d^2 - R^2)``, <= 0.6 mm at d >= 0.3 m) just before each render;
-:func:`move_ball` / :func:`set_ball_pose` put it back on the true centre. The
-N-gon's circumradius is enlarged so its area equals the circle's (area and
-centroid of the silhouette exact; the polygon's radial ripple is
-+-(1 - cos(pi/N))/2 = +-3e-4 for N = 64, i.e. <= 0.01 px for a 76 px ball).
-64 triangles per side: ~0.04 ms per render.
+What we do: a camera-facing impostor with an anti-aliased rim
+--------------------------------------------------------------
+The image of a sphere (centre ``c``, radius R) seen from an eye at distance
+``d`` is the disc bounded by its tangent cone, of half-angle ``asin(R / d)``. A
+flat disc of radius R perpendicular to the eye–centre axis at distance
+``D = sqrt(d^2 - R^2)`` from the eye has exactly that cone. So the ball is a
+flat **ring** that :func:`face_camera` turns towards the eye
+and slides along the axis (by ``d - D``, <= 0.6 mm at d >= 0.3 m) before each
+render; the renderer puts it back on the true centre afterwards.
+
+The ring carries a texture ramp: "darkness" (ball coverage) 1 on its inner
+band, falling linearly to 0 across ``RAMP_WIDTH`` (m, in the disc plane; 2 px
+at 0.8 m, 5.3 px at 0.3 m) centred on radius ``r_c``, 0 at its outer edge
+where the backdrop takes over. A linear ramp of width w centred on r_c
+integrates to ``pi (r_c^2 + w^2 / 12)``; choosing ``r_c^2 = R^2 - w^2 / 12``
+makes the image's integrated coverage exactly the sphere silhouette's area
+(like a real lens's point-spread function, which conserves flux). The ramp is
+the anti-aliasing: sampling a >= 2 px linear ramp once per pixel gives the
+area to ~1e-4 where a binary edge is off by 1e-3 (numerical study in the
+module tests and ``benchmarks/bench_render.py``). The ramp's mid-level contour
+sits ``w^2 / (24 r)`` px inside the true edge (0.012 px at 0.8 m), as a blurred
+real edge does.
+
+The inside of the ring (a uniform flat-lit ball) is not drawn — every covered
+pixel costs 0.2 us — but filled by the renderer (:mod:`sim.render`) over the
+image of :attr:`Ball.hole_radius`, which lies within the ring's flat inner band.
+
+The rim polygons (``POLYGON_SIDES``-gons) are enlarged so their areas equal the
+circles' (radial ripple +-(1 - cos(pi/N))/2 = +-3e-4 for N = 64).
 
 The body has no collision shape and mass 0 (kinematic): it is moved with
 ``resetBasePositionAndOrientation`` and never takes part in the physics.
@@ -30,6 +47,10 @@ The body has no collision shape and mass 0 (kinematic): it is moved with
 
 from __future__ import annotations
 
+import os
+import struct
+import tempfile
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,45 +58,119 @@ import pybullet as pb
 
 from delta.camera import BALL_RADIUS
 
-#: Sides of the impostor polygon.
+#: Sides of the impostor polygons.
 POLYGON_SIDES = 64
-#: Default colour: black. The renderer draws on the tiny renderer's white clear
-#: colour and the sensor model inverts, giving a bright ball on a dark backdrop.
-BALL_RGBA = (0.0, 0.0, 0.0, 1.0)
+#: Width (m, in the disc plane) of the rim's coverage ramp: 2 px at 0.8 m for
+#: a 600 px focal length; sampled once per pixel a ramp >= 2 px integrates to
+#: within ~2e-4 of the true area.
+RAMP_WIDTH = 0.0027
+#: Width (m) of the ring's flat inner band (coverage 1) inside the ramp.
+INNER_BAND = 0.0027
+#: Texels across the ramp texture (nearest-texel lookup: 1/256 coverage steps).
+TEXELS = 256
 
 
-def polygon_circumradius(radius: float, sides: int = POLYGON_SIDES) -> float:
-    """Circumradius of the regular ``sides``-gon whose area is ``pi radius^2`` (m)."""
-    return radius * float(np.sqrt(2 * np.pi / (sides * np.sin(2 * np.pi / sides))))
+def polygon_factor(sides: int = POLYGON_SIDES) -> float:
+    """Circumradius / radius of the regular ``sides``-gon with the circle's area."""
+    return float(np.sqrt(2 * np.pi / (sides * np.sin(2 * np.pi / sides))))
 
 
-def disc_mesh(radius: float, sides: int = POLYGON_SIDES) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (sides + 1, 3) and triangle indices (2 sides, 3) of a double-sided disc.
+def _write_png(path: str, grey: np.ndarray) -> None:
+    """A minimal 8-bit RGB PNG writer (stdlib only) for the ramp texture."""
+    rgb = np.repeat(np.asarray(grey, np.uint8)[..., None], 3, axis=-1)
+    h, _w, _ = rgb.shape
+    raw = b"".join(b"\x00" + rgb[i].tobytes() for i in range(h))
 
-    The disc lies in the local xy plane, centred at the origin, normal +z; its
-    area is exactly ``pi radius^2``. Both windings are present so back-face
-    culling can never remove it.
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
+
+    header = struct.pack(">IIBBBBB", rgb.shape[1], h, 8, 2, 0, 0, 0)
+    with open(path, "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw))
+                + chunk(b"IEND", b""))
+
+
+def ramp_texture(client: int) -> int:
+    """Load the ramp texture (black -> white along u) into ``client``; texture id."""
+    # Texel k holds grey k: lookup of u = (0.5 + 255 t) / 256 gives grey round(255 t).
+    grey = np.repeat(np.arange(TEXELS)[None, :], 4, axis=0)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "ball_ramp.png")
+        _write_png(path, grey)
+        return pb.loadTexture(path, physicsClientId=client)
+
+
+@dataclass(frozen=True)
+class RingGeometry:
+    """Radii (m, in the impostor's plane) of the ball's rim, before the polygon factor."""
+
+    radius: float
+    ramp_width: float = RAMP_WIDTH
+    inner_band: float = INNER_BAND
+
+    @property
+    def ramp_centre(self) -> float:
+        """r_c: the ramp's mid radius, sqrt(R^2 - w^2/12) so the coverage area is pi R^2."""
+        return float(np.sqrt(self.radius**2 - self.ramp_width**2 / 12))
+
+    @property
+    def ramp_start(self) -> float:
+        return self.ramp_centre - self.ramp_width / 2
+
+    @property
+    def ramp_end(self) -> float:
+        return self.ramp_centre + self.ramp_width / 2
+
+    @property
+    def inner(self) -> float:
+        return self.ramp_start - self.inner_band
+
+    @property
+    def hole_radius(self) -> float:
+        """Radius (m) inside which the renderer fills coverage 1: mid inner band."""
+        return self.inner + self.inner_band / 2
+
+
+def ring_mesh(geometry: RingGeometry, sides: int = POLYGON_SIDES):
+    """Vertices (3 sides, 3), uvs (3 sides, 2) and front-facing triangles (4 sides, 3).
+
+    Three rings (inner edge, ramp start, ramp end) in the local xy plane; the
+    front faces (counter-clockwise seen from +z) face local +z.
     """
-    rho = polygon_circumradius(radius, sides)
+    k = polygon_factor(sides)
     t = 2 * np.pi * np.arange(sides) / sides
-    rim = np.stack([rho * np.cos(t), rho * np.sin(t), np.zeros(sides)], axis=1)
-    vertices = np.vstack([np.zeros((1, 3)), rim])
+    ring = np.stack([np.cos(t), np.sin(t), np.zeros(sides)], axis=1)
+    radii = [geometry.inner, geometry.ramp_start, geometry.ramp_end]
+    vertices = np.vstack([k * r * ring for r in radii])
+    # u = 0: darkness 1 (texel 0, black); u = 1: darkness 0 (white). Inset by half
+    # a texel so nearest-texel lookup never leaves the texture.
+    u_in, u_out = 0.5 / TEXELS, 1 - 0.5 / TEXELS
+    uvs = np.array([[u_in, 0.5]] * (2 * sides) + [[u_out, 0.5]] * sides)
     i = np.arange(sides)
-    front = np.stack([np.zeros(sides, int), 1 + i, 1 + (i + 1) % sides], axis=1)
-    back = front[:, [0, 2, 1]]
-    return vertices, np.vstack([front, back])
+    j = (i + 1) % sides
+    tris = []
+    for a, b in ((0, sides), (sides, 2 * sides)):
+        tris.append(np.stack([a + i, b + i, b + j], axis=1))
+        tris.append(np.stack([a + i, b + j, a + j], axis=1))
+    return vertices, uvs, np.vstack(tris)
 
 
 @dataclass(frozen=True)
 class Ball:
-    """A ball body: PyBullet client id, body id, radius (m)."""
+    """A ball body: PyBullet client id, body id, radius (m) and its rim geometry."""
 
     client: int
     body: int
     radius: float = BALL_RADIUS
+    geometry: RingGeometry | None = None
+
+    @property
+    def hole_radius(self) -> float:
+        """Radius (m, impostor plane) of the region the renderer fills as ball."""
+        return (self.geometry or RingGeometry(self.radius)).hole_radius
 
     def position(self) -> np.ndarray:
-        """The ball's true centre (m, world frame), shape (3,)."""
+        """The body's current position (m, world frame), shape (3,)."""
         return np.array(pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)[0])
 
     def move(self, position: np.ndarray) -> None:
@@ -87,44 +182,45 @@ def create_ball(
     client: int,
     radius: float = BALL_RADIUS,
     position: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0),
-    rgba: tuple[float, float, float, float] = BALL_RGBA,
     sides: int = POLYGON_SIDES,
 ) -> Ball:
-    """Create the ball (impostor disc, no collision, mass 0) in ``client``.
+    """Create the ball (textured camera-facing ring, no collision, mass 0) in ``client``.
 
     Parameters
     ----------
     client : int
         PyBullet physics client id.
     radius : float
-        Ball radius (m); default the 38 mm ball.
+        Ball radius (m); default the 38 mm ball. Must exceed
+        ``RAMP_WIDTH + INNER_BAND`` (~6 mm).
     position : array-like, shape (3,)
         Initial centre (m, world frame).
-    rgba : 4 floats in [0, 1]
-        Render colour. Keep the default (black) for the in-hand camera's
-        bright-ball-on-dark-backdrop image.
     sides : int
         Polygon sides (>= 16).
 
     Returns
     -------
     Ball
-        Its ``body`` is the PyBullet body id.
+        Its ``body`` is the PyBullet body id. Render it with
+        :class:`sim.render.InHandCamera` (which faces it to the camera and fills
+        its inside); other cameras see a flat ring.
     """
-    if not (np.isfinite(radius) and radius > 0):
-        raise ValueError(f"ball radius must be a positive number of metres, got {radius}")
+    geometry = RingGeometry(float(radius))
+    if not (np.isfinite(radius) and geometry.inner > 0):
+        raise ValueError(f"ball radius must be a number of metres > {RAMP_WIDTH + INNER_BAND}, got {radius}")
     if sides < 16:
         raise ValueError(f"the ball polygon needs at least 16 sides, got {sides}")
-    vertices, indices = disc_mesh(radius, sides)
+    vertices, uvs, tris = ring_mesh(geometry, sides)
     shape = pb.createVisualShape(
-        pb.GEOM_MESH, vertices=vertices.tolist(), indices=indices.ravel().tolist(),
-        rgbaColor=list(rgba), physicsClientId=client,
+        pb.GEOM_MESH, vertices=vertices.tolist(), indices=tris.ravel().tolist(), uvs=uvs.tolist(),
+        rgbaColor=[1, 1, 1, 1], physicsClientId=client,
     )
     body = pb.createMultiBody(
         baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=shape,
         basePosition=[float(x) for x in np.asarray(position, float)], physicsClientId=client,
     )
-    return Ball(client, body, float(radius))
+    pb.changeVisualShape(body, -1, textureUniqueId=ramp_texture(client), physicsClientId=client)
+    return Ball(client, body, float(radius), geometry)
 
 
 def move_ball(client: int, body: int, position: np.ndarray) -> None:
@@ -136,14 +232,14 @@ def move_ball(client: int, body: int, position: np.ndarray) -> None:
 
 
 def impostor_pose(center: np.ndarray, radius: float, eye: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Where the impostor disc must be for an eye at ``eye`` (all m, world frame).
+    """Where the impostor must be for an eye at ``eye`` (all m, world frame).
 
     Returns
     -------
     position : ndarray, shape (3,)
-        Disc centre: on the centre–eye axis, ``sqrt(d^2 - R^2)`` from the eye.
+        Ring centre: on the centre–eye axis, ``sqrt(d^2 - R^2)`` from the eye.
     quaternion : ndarray, shape (4,)
-        PyBullet (x, y, z, w) quaternion turning the disc normal (+z) towards the eye.
+        PyBullet (x, y, z, w) quaternion turning the ring's normal (+z) to the eye.
 
     Raises
     ------

@@ -8,13 +8,12 @@ How a frame is made
    off-centre projection matrix whose frustum edges sit on that region's pixel
    edges. The tiny renderer is translation invariant under such off-centre
    frusta, so a window is pixel-identical to the same crop of a full frame.
-2. **Ball anti-aliasing**: the tiny renderer samples one point per pixel, and a
-   binary edge biases the ball's apparent size by up to ~0.3 %. Each ball's
-   bounding box (from its analytic ellipse, in ideal pixels) is rendered again
-   at ``s`` x resolution, ``s = ceil(SUPERSAMPLE_RADIUS / r_px)`` (so the ball
-   is always ~SUPERSAMPLE_RADIUS sub-pixels in radius and the cost per ball is
-   about constant), box-averaged and pasted over. The box is chosen from the
-   ball alone (not the window), so both render modes paste the same pixels.
+2. **Ball**: each ball is a camera-facing textured ring whose coverage ramp
+   anti-aliases the silhouette (:mod:`sim.ball`); its undrawn inside is filled
+   with coverage 1 over the image of the ring's hole (analytic conic, tested
+   at global ideal pixel coordinates, so both modes fill the same pixels).
+   One render pass, no supersampling: every covered pixel costs the tiny
+   renderer ~0.2 us, so drawing only the rim keeps a close ball cheap.
 3. **Distortion**: each sensor pixel centre is mapped to ideal pixels
    (Brown model of :class:`delta.camera.Camera`, undistortion precomputed once
    for the whole sensor) and the ideal coverage image is sampled bilinearly.
@@ -50,15 +49,11 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
-from delta.camera import BALL_RADIUS, Camera, sphere_ellipse
+from delta.camera import BALL_RADIUS, Camera
 from delta.interfaces import Window
 from sim.ball import Ball, create_ball, face_camera, move_ball
 from sim.errors import SimError
 
-#: Sub-pixel radius the ball's supersampled pass aims at: s = ceil(this / r_px).
-SUPERSAMPLE_RADIUS = 48.0
-#: Upper bound on the supersampling factor.
-MAX_SUPERSAMPLE = 8
 #: Default grey levels (the same as :mod:`sim.exact_render`).
 BACKGROUND_LEVEL = 60.0
 BALL_LEVEL = 200.0
@@ -96,7 +91,9 @@ class CameraPose:
     def __post_init__(self) -> None:
         R = np.array(self.R_world_cam, dtype=float)
         t = np.array(self.t_world_cam, dtype=float)
-        if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+        # Cheap checks (this runs every frame): orthonormal to 1e-6, right-handed.
+        if (R.shape != (3, 3) or np.abs(R @ R.T - np.eye(3)).max() > 1e-6
+                or np.dot(np.cross(R[:, 0], R[:, 1]), R[:, 2]) < 0):
             raise RenderError(f"R_world_cam must be a 3x3 rotation matrix, got {R.tolist()}")
         if t.shape != (3,) or not np.all(np.isfinite(t)):
             raise RenderError(f"t_world_cam must be 3 finite numbers (m), got {t.tolist()}")
@@ -191,13 +188,15 @@ class InHandCamera:
         self.background = float(background)
         self.ball_level = float(ball_level)
         self.balls: list[Ball] = []
-        self._map = undistortion_map(camera)
-        # Ideal-pixel extent of the whole sensor: supersampled ball boxes are
-        # clipped to it (mode independent, so window == crop of full frame).
-        self._ideal_extent = (
-            int(np.floor(self._map[..., 0].min())) - 1, int(np.ceil(self._map[..., 0].max())) + 1,
-            int(np.floor(self._map[..., 1].min())) - 1, int(np.ceil(self._map[..., 1].max())) + 1,
-        )
+        # Bilinear taps for every sensor pixel, once: the integer ideal pixel at
+        # the top-left of its 2x2 neighbourhood and the four weights (float32).
+        ideal_uv = undistortion_map(camera)
+        base = np.floor(ideal_uv)
+        self._iu = base[..., 0].astype(np.intp)
+        self._iv = base[..., 1].astype(np.intp)
+        fu = (ideal_uv[..., 0] - base[..., 0]).astype(np.float32)
+        fv = (ideal_uv[..., 1] - base[..., 1]).astype(np.float32)
+        self._weights = ((1 - fu) * (1 - fv), fu * (1 - fv), (1 - fu) * fv, fu * fv)
 
     # ------------------------------------------------------------ scene
     def add_ball(self, radius: float = BALL_RADIUS, position=(0.0, 0.0, 0.0)) -> Ball:
@@ -265,10 +264,11 @@ class InHandCamera:
 
     def sensor(self, coverage: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
         """Coverage (0 background .. 1 ball) -> uint8 grey levels with read noise."""
-        img = self.background + (self.ball_level - self.background) * coverage
+        img = (self.ball_level - self.background) * coverage.astype(np.float32) + self.background
         if rng is not None and self.noise_sigma > 0:
-            img = img + self.noise_sigma * rng.standard_normal(img.shape, dtype=np.float32)
-        return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+            img += self.noise_sigma * rng.standard_normal(img.shape, dtype=np.float32)
+        # Round half up (floor(x + 0.5)) and clip, as an ADC would.
+        return np.clip(img + 0.5, 0, 255).astype(np.uint8)
 
     def render_coverage(self, pose: CameraPose, window: Window | None = None) -> np.ndarray:
         """Noiseless distorted "darkness" image: 1 where the ball covers a pixel, 0 on the backdrop.
@@ -278,27 +278,29 @@ class InHandCamera:
         cam = self.camera
         window = Window.full(cam) if window is None else window
         self.check_window(window)
-        pix = self._map[window.v0:window.v0 + window.height, window.u0:window.u0 + window.width]
-        U0 = int(np.floor(pix[..., 0].min()))
-        V0 = int(np.floor(pix[..., 1].min()))
-        Wr = int(np.floor(pix[..., 0].max())) - U0 + 2
-        Hr = int(np.floor(pix[..., 1].max())) - V0 + 2
+        rows = slice(window.v0, window.v0 + window.height)
+        cols = slice(window.u0, window.u0 + window.width)
+        iu, iv = self._iu[rows, cols], self._iv[rows, cols]
+        U0, V0 = int(iu.min()), int(iv.min())
+        Wr, Hr = int(iu.max()) - U0 + 2, int(iv.max()) - V0 + 2
         view = view_matrix(pose)
         centres = [ball.position() for ball in self.balls]
         try:
             for ball, c in zip(self.balls, centres, strict=True):
                 face_camera(ball, c, pose.t_world_cam)
-            ideal = self._render_ideal(view, U0, V0, Wr, Hr, 1)
+            ideal = self._render_ideal(view, U0, V0, Wr, Hr)
             for ball, c in zip(self.balls, centres, strict=True):
-                self._paste_supersampled(ideal, U0, V0, view, pose, c, ball.radius)
+                self._fill_hole(ideal, U0, V0, pose, c, ball)
         except ValueError as exc:  # camera inside a ball
             raise RenderError(str(exc)) from None
         finally:
             for ball, c in zip(self.balls, centres, strict=True):
                 move_ball(ball.client, ball.body, c)
-        return _bilinear(ideal, pix[..., 0] - U0, pix[..., 1] - V0)
+        taps = (iv - V0) * Wr + (iu - U0)
+        weights = [w[rows, cols] for w in self._weights]
+        return _bilinear(ideal.ravel(), Wr, taps, weights)
 
-    def _render_ideal(self, view: list[float], u0: int, v0: int, w: int, h: int, s: int) -> np.ndarray:
+    def _render_ideal(self, view: list[float], u0: int, v0: int, w: int, h: int, s: int = 1) -> np.ndarray:
         """Coverage (float32, (h, w)) of ideal pixels u0.., v0.. rendered at s x and box-averaged."""
         proj = projection_matrix(self.camera, u0, v0, w, h, s)
         out = pb.getCameraImage(
@@ -312,42 +314,63 @@ class InHandCamera:
             dark = dark.reshape(h, s, w, s).mean(axis=(1, 3))
         return dark
 
-    def _paste_supersampled(
-        self, ideal: np.ndarray, U0: int, V0: int, view: list[float], pose: CameraPose,
-        center_world: np.ndarray, radius: float,
+    def _fill_hole(
+        self, ideal: np.ndarray, U0: int, V0: int, pose: CameraPose, center_world: np.ndarray,
+        ball: Ball,
     ) -> None:
+        """Set coverage 1 inside the image of the ball's undrawn centre (see :mod:`sim.ball`).
+
+        Only pixels the renderer left at the clear colour are filled, so
+        anything drawn in front of the ball stays. Pixels are tested at their
+        global ideal coordinates, so window and full frame agree exactly.
+        """
         c_cam = pose.camera_from_world(center_world)
-        if c_cam[2] <= radius * 1.001:
-            return  # not entirely in front: the tiny renderer's own clipping is all we do
-        e = sphere_ellipse(self.camera, c_cam, radius)
-        s = int(min(MAX_SUPERSAMPLE, max(1, np.ceil(SUPERSAMPLE_RADIUS / e.equivalent_radius))))
-        if s == 1:
+        R = ball.radius
+        if c_cam[2] <= R * 1.001:
+            return  # not entirely in front: no elliptic image (documented limitation)
+        cx, cy, cz = (float(v) for v in c_cam)
+        d2 = cx * cx + cy * cy + cz * cz
+        # The ring sits D = sqrt(d^2 - R^2) from the eye and its hole (radius rho)
+        # subtends a cone of half-angle atan(rho / D): inside, (x.c)^2 > |x|^2 |c|^2 cos^2.
+        # In normalised image coordinates x = (X, Y, 1) that is q(X, Y) < 0 for the
+        # conic Q = k I - c c^T, k = |c|^2 cos^2, cos^2 = D^2 / (D^2 + rho^2).
+        # Scalar arithmetic: numpy's per-call overhead dominates at 3x3.
+        D2 = d2 - R * R
+        k = d2 * D2 / (D2 + ball.hole_radius**2)
+        a00, a01, a11 = k - cx * cx, -cx * cy, k - cy * cy
+        b0, b1, f = -cx * cz, -cy * cz, k - cz * cz
+        det = a00 * a11 - a01 * a01
+        if det <= 0:
             return
-        lo_u, hi_u, lo_v, hi_v = self._ideal_extent
-        bu0 = max(lo_u, int(np.floor(e.center[0] - e.semi_major)) - 1)
-        bu1 = min(hi_u, int(np.ceil(e.center[0] + e.semi_major)) + 1)
-        bv0 = max(lo_v, int(np.floor(e.center[1] - e.semi_major)) - 1)
-        bv1 = min(hi_v, int(np.ceil(e.center[1] + e.semi_major)) + 1)
-        # Intersect with the region actually needed; render the whole box so the
-        # pasted pixels do not depend on the region (window vs full frame).
-        iu0, iu1 = max(bu0, U0), min(bu1, U0 + ideal.shape[1] - 1)
-        iv0, iv1 = max(bv0, V0), min(bv1, V0 + ideal.shape[0] - 1)
+        # Ellipse centre, value of q there, and half-extents along X and Y.
+        X0 = -(a11 * b0 - a01 * b1) / det
+        Y0 = -(a00 * b1 - a01 * b0) / det
+        f0 = f + b0 * X0 + b1 * Y0
+        if f0 >= 0:
+            return
+        hx, hy = np.sqrt(-f0 * a11 / det), np.sqrt(-f0 * a00 / det)
+        cam = self.camera
+        h, w = ideal.shape
+        iu0 = max(U0, int(np.ceil(cam.fx * (X0 - hx) + cam.cx)))
+        iu1 = min(U0 + w - 1, int(np.floor(cam.fx * (X0 + hx) + cam.cx)))
+        iv0 = max(V0, int(np.ceil(cam.fy * (Y0 - hy) + cam.cy)))
+        iv1 = min(V0 + h - 1, int(np.floor(cam.fy * (Y0 + hy) + cam.cy)))
         if iu0 > iu1 or iv0 > iv1:
             return
-        box = self._render_ideal(view, bu0, bv0, bu1 - bu0 + 1, bv1 - bv0 + 1, s)
-        ideal[iv0 - V0:iv1 - V0 + 1, iu0 - U0:iu1 - U0 + 1] = box[iv0 - bv0:iv1 - bv0 + 1,
-                                                                 iu0 - bu0:iu1 - bu0 + 1]
+        x = (np.arange(iu0, iu1 + 1, dtype=float) - cam.cx) / cam.fx
+        y = (np.arange(iv0, iv1 + 1, dtype=float) - cam.cy) / cam.fy
+        q = ((a11 * y + 2 * b1) * y + f)[:, None] + ((a00 * x + 2 * b0) * x)[None, :]
+        q += np.outer(2 * a01 * y, x)
+        block = ideal[iv0 - V0:iv1 - V0 + 1, iu0 - U0:iu1 - U0 + 1]
+        block[(q < 0) & (block == 0)] = 1.0
 
 
-def _bilinear(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Bilinear samples of ``img`` at (x, y) (column, row; inside [0, w-1) x [0, h-1))."""
-    h, w = img.shape
-    x0 = np.floor(x).astype(np.intp)
-    y0 = np.floor(y).astype(np.intp)
-    fx = (x - x0).astype(np.float32)
-    fy = (y - y0).astype(np.float32)
-    flat = img.ravel()
-    i = y0 * w + x0
-    top = flat[i] * (1 - fx) + flat[i + 1] * fx
-    bottom = flat[i + w] * (1 - fx) + flat[i + w + 1] * fx
-    return top * (1 - fy) + bottom * fy
+def _bilinear(flat: np.ndarray, width: int, taps: np.ndarray, weights: list[np.ndarray]) -> np.ndarray:
+    """Bilinear samples of a raveled image ``width`` columns wide.
+
+    ``taps`` are the flat indices of each sample's top-left neighbour and
+    ``weights`` the four weights (top-left, top-right, bottom-left, bottom-right).
+    """
+    w00, w01, w10, w11 = weights
+    return (flat[taps] * w00 + flat[taps + 1] * w01 + flat[taps + width] * w10
+            + flat[taps + (width + 1)] * w11)
