@@ -1,0 +1,110 @@
+"""Speed of the simulator on one core (``robotenis bench``).
+
+Figures (medians over ``repeat`` runs; simulated seconds per wall second
+for the ``rt_*`` real-time factors):
+
+* ``rt_physics`` — physics alone: the closed chain stepping with its servo
+  following a joint ramp, no rendering;
+* ``rt_loop_window`` — a closed loop at 120 Hz: a frame with a
+  ``window_size`` window around the ball, the ball located in it (threshold
+  centroid), the window re-centred on it, the platform commanded above the
+  moving ball (IK + Jacobian);
+* ``rt_loop_full`` — the same loop with full frames;
+* ``render_ms_window`` / ``render_ms_full`` — one render alone (ms);
+* ``step_us`` — one physics step with its servo update (us).
+
+The loop's "vision" is a centroid, not the controller's measurement: this
+measures the simulator's share of a tracking loop.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from delta.camera import CAMERA_PERIOD
+from delta.interfaces import Window
+from delta.kinematics import ik, jacobian
+from sim import trajectories
+from sim.world import World, WorldConfig
+
+#: Camera-to-ball depth the loop keeps (m).
+STANDOFF = 0.5
+
+
+def _physics(duration: float) -> float:
+    with World(WorldConfig(render=False)) as world:
+        q = world.robot.read_resolvers().q
+        world.robot.command_joints(q, np.array([0.05, -0.05, 0.03]))
+        n = round(duration / world.config.time_step)
+        start = time.perf_counter()
+        world.advance(n)
+        return duration / (time.perf_counter() - start)
+
+
+def _loop(duration: float, window_size: int | None) -> float:
+    """Real-time factor of the closed loop with windows (or full frames when None)."""
+    traj = trajectories.circle()
+    cfg = WorldConfig()
+    offset = cfg.mount.offset + np.array([0.0, 0.0, STANDOFF])
+    cfg = WorldConfig(home=tuple(traj.position(0.0) - offset))
+    with World(cfg, ball=traj) as world:
+        robot, params = world.robot, cfg.params
+        cam = robot.camera
+        u, v = cam.cx, cam.cy
+        n = round(duration / CAMERA_PERIOD)
+        start = time.perf_counter()
+        for _ in range(n):
+            window = None if window_size is None else Window.around(cam, u, v, window_size)
+            frame = robot.next_frame(window)
+            rows, cols = np.nonzero(frame.image > 130)
+            if len(rows):
+                u, v = frame.window.u0 + cols.mean(), frame.window.v0 + rows.mean()
+            t_next = frame.t + CAMERA_PERIOD
+            P = traj.position(t_next) - offset
+            q = ik(params, P)
+            qd = np.linalg.solve(jacobian(params, q), traj.velocity(t_next))
+            robot.command_joints(q - qd * CAMERA_PERIOD, qd)
+        return duration / (time.perf_counter() - start)
+
+
+def _render_ms(n: int, window_size: int | None) -> float:
+    with World(WorldConfig()) as world:
+        cam = world.robot.camera
+        R, t = world.camera_pose()
+        world._ball.move(world.ball_position())
+        window = None if window_size is None else Window.around(cam, cam.cx, cam.cy, window_size)
+        rng = np.random.default_rng(0)
+        world._renderer.render(R, t, window, rng)  # warm-up
+        start = time.perf_counter()
+        for _ in range(n):
+            world._renderer.render(R, t, window, rng)
+        return (time.perf_counter() - start) / n * 1e3
+
+
+def run(repeat: int = 3, window_size: int = 96, physics_s: float = 4.0, loop_s: float = 2.0,
+        full_s: float = 0.5) -> dict:
+    """Every figure of the module docstring, medians of ``repeat`` runs."""
+    if repeat < 1:
+        raise ValueError(f"repeat must be >= 1, got {repeat}")
+
+    def median(f):
+        return float(np.median([f() for _ in range(repeat)]))
+
+    rt_physics = median(lambda: _physics(physics_s))
+    steps_per_s = 1.0 / WorldConfig().time_step
+    return {
+        "rt_physics": rt_physics,
+        "step_us": 1e6 / (rt_physics * steps_per_s),
+        "rt_loop_window": median(lambda: _loop(loop_s, window_size)),
+        "rt_loop_full": median(lambda: _loop(full_s, None)),
+        "render_ms_window": median(lambda: _render_ms(50, window_size)),
+        "render_ms_full": median(lambda: _render_ms(10, None)),
+        "window_size_px": window_size,
+        "repeat": repeat,
+        "physics_step_s": WorldConfig().time_step,
+        "cpu_count": os.cpu_count(),
+        "load_average_1min": os.getloadavg()[0],
+    }

@@ -1,0 +1,51 @@
+"""``robotenis bench``: real-time factors of the simulator on one core."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from evaluation.commands.common import write_json
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "bench",
+        help="measure simulator speed (real-time factors, render time)",
+        description="Real-time factor (simulated s per wall s) of the physics alone, of a "
+        "120 Hz closed loop with window rendering and with full frames, and the render time "
+        "per frame; medians of --repeat runs on one core (see evaluation.bench). Figures are "
+        "noisy on a shared machine: the JSON records the load average.",
+    )
+    p.add_argument("--repeat", type=_positive, default=3, metavar="N", help="runs per figure (default 3)")
+    p.add_argument("--window", type=int, default=96, metavar="PX",
+                   help="window size for the window-mode loop (default 96)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.add_argument("--out", type=Path, metavar="DIR", help="also write DIR/bench.json")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from evaluation.bench import run as bench
+
+    result = bench(repeat=args.repeat, window_size=args.window)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        write_json(args.out / "bench.json", result)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for key, value in result.items():
+            print(f"{key:20s} {value:.4g}" if isinstance(value, float) else f"{key:20s} {value}")
+    return 0
