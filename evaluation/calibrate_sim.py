@@ -1,0 +1,249 @@
+"""The calibration run on the simulator: a simulated world behind the robot interface.
+
+This is the wiring the calibration itself never does (``calibration`` does not
+import ``sim``): build worlds of the as-built robot with the ball hanging
+still, run :func:`calibration.capture.capture` on them — split over a process
+pool, one world per task, ``OMP_NUM_THREADS=1`` in the workers — and hand the
+truth to the report for scoring only.
+
+Two shortcuts keep the paper-size run (300 poses x 500 images) affordable.
+Both are exact up to a stated bound and both can be switched off:
+
+* **static-scene rendering** (:class:`StaticSceneRenderer`): when neither the
+  camera (to 1e-9 m / 1e-9 in R) nor the ball moved since the last frame of
+  the same window, the noiseless coverage image is reused and only fresh
+  sensor noise is drawn; a window that the ball's silhouette (plus 3 px)
+  does not touch is blank backdrop + noise without calling the renderer
+  (the render client holds nothing but the ball).
+* **holding still** (:class:`HoldingWorld`): when the joint reference is a
+  constant that the drives have reached and the arms and platform are at rest
+  (below 1e-7 rad/s and 1e-7 m/s), the physics is not stepped, only the clock
+  advances; a settled servo moves the camera by ~3e-11 m per frame, measured.
+
+A parallel split is sound because the data are absolute resolver readings
+and camera-frame ball positions of one physical set-up: every world is the
+same robot and ball, only the sensor noise streams differ (seeded per task,
+so the result does not depend on which process ran which task).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+
+import numpy as np
+
+from calibration.capture import CaptureSettings, capture, merge
+from calibration.data import CalibrationData
+from calibration.poses import silhouette_pixels
+from delta.interfaces import Window
+from delta.params import DeltaParams
+
+#: Camera motion (m, and entries of R) below which a frame counts as unchanged.
+STATIC_TOL = 1e-9
+#: Arm (rad/s) and platform (m/s) speeds below which the robot counts as at rest.
+REST_TOL = 1e-7
+#: Poses per capture task (each task builds its own world).
+POSES_PER_TASK = 25
+
+
+class StaticSceneRenderer:
+    """Wraps the simulator's in-hand camera renderer; see the module docstring.
+
+    Built by :class:`sim.world.World` through its ``renderer_factory`` hook.
+    """
+
+    def __init__(self, camera, client=None, noise_sigma=None, **kw) -> None:
+        from sim.render import NOISE_SIGMA, CameraPose, InHandCamera
+
+        self._pose_cls = CameraPose
+        sigma = NOISE_SIGMA if noise_sigma is None else noise_sigma
+        self.inner = InHandCamera(camera, client=client, noise_sigma=sigma, **kw)
+        self.camera = camera
+        self.balls: list = []
+        self._cache: tuple | None = None
+        self.counts = {"rendered": 0, "reused": 0, "blank": 0}
+
+    def add_ball(self, radius, position):
+        ball = self.inner.add_ball(radius, position)
+        self.balls.append((ball, float(radius)))
+        return ball
+
+    def close(self) -> None:
+        self.inner.close()
+
+    def _misses(self, R: np.ndarray, t: np.ndarray, window: Window) -> bool:
+        for ball, radius in self.balls:
+            c = R.T @ (np.asarray(ball.position(), float) - t)
+            if c[2] <= 2 * radius or np.hypot(c[0], c[1]) > 1.5 * c[2]:
+                return False  # let the real renderer decide
+            px = silhouette_pixels(self.camera, c[None], radius, n=32)[0]
+            lo, hi = px.min(axis=0) - 3, px.max(axis=0) + 3
+            if not (hi[0] < window.u0 or lo[0] > window.u0 + window.width - 1
+                    or hi[1] < window.v0 or lo[1] > window.v0 + window.height - 1):
+                return False
+        return True
+
+    def render(self, R_world_cam, t_world_cam, window=None, rng=None):
+        R = np.asarray(R_world_cam, float)
+        t = np.asarray(t_world_cam, float)
+        window = Window.full(self.camera) if window is None else window
+        balls = tuple(tuple(np.asarray(b.position(), float).tolist()) for b, _ in self.balls)
+        key = (window, balls)
+        cache = self._cache
+        if (cache is not None and cache[0] == key and np.max(np.abs(cache[1] - t)) < STATIC_TOL
+                and np.max(np.abs(cache[2] - R)) < STATIC_TOL):
+            self.counts["reused"] += 1
+            coverage = cache[3]
+        elif self._misses(R, t, window):
+            self.counts["blank"] += 1
+            coverage = np.zeros((window.height, window.width), np.float32)
+        else:
+            self.counts["rendered"] += 1
+            coverage = self.inner.render_coverage(self._pose_cls(R, t), window)
+            self._cache = (key, t.copy(), R.copy(), coverage)
+        return self.inner.sensor(coverage, rng)
+
+
+def _holding_world_class():
+    from sim.world import World
+
+    class HoldingWorld(World):
+        """A :class:`sim.world.World` that skips the physics while the robot holds still."""
+
+        held_steps = 0
+
+        def _at_rest(self) -> bool:
+            try:
+                qd = self._cmd_qd
+                ref = self._theta_ref
+                want = [self._cmd_q[i] + float(self._theta0[i]) for i in range(3)]
+            except AttributeError:  # the simulator changed: never hold
+                return False
+            if any(v != 0.0 for v in qd) or any(abs(r - w) > 1e-12 for r, w in zip(ref, want, strict=True)):
+                return False
+            return (float(np.max(np.abs(self.mechanism.theta_dot()))) < REST_TOL
+                    and float(np.linalg.norm(self.mechanism.platform_velocity())) < REST_TOL)
+
+        def advance(self, n_steps: int) -> None:
+            if n_steps > 0 and self._at_rest():
+                self._steps += n_steps
+                self.held_steps += n_steps
+                return
+            super().advance(n_steps)
+
+    return HoldingWorld
+
+
+@dataclass(frozen=True)
+class SimSetup:
+    """The simulated set-up of a calibration run (SI units)."""
+
+    truth: DeltaParams
+    ball: tuple[float, float, float]
+    seed: int = 0
+    static_render: bool = True
+    hold_physics: bool = True
+    world_kwargs: dict = field(default_factory=dict)
+
+
+def make_world(setup: SimSetup, task_seed: int):
+    """One world of the set-up (the caller closes it)."""
+    from sim.world import World, WorldConfig
+
+    cls = _holding_world_class() if setup.hold_physics else World
+    config = WorldConfig(params=setup.truth, **setup.world_kwargs)
+    factory = StaticSceneRenderer if setup.static_render else None
+    return cls(config, seed=task_seed, ball=np.asarray(setup.ball, float), renderer_factory=factory)
+
+
+def _task(args) -> tuple[CalibrationData, dict]:
+    setup, settings, q_targets, offset, task_seed = args
+    t0 = time.perf_counter()
+    world = make_world(setup, task_seed)
+    try:
+        data = capture(world.robot, q_targets, settings, index_offset=offset)
+        renderer = getattr(world, "_renderer", None)
+        info = {"wall_s": time.perf_counter() - t0, "sim_s": world.t,
+                "held_steps": int(getattr(world, "held_steps", 0)),
+                "steps": round(world.t / world.config.time_step),
+                "render_counts": dict(getattr(renderer, "counts", {})),
+                "true_mount_offset": world.truth.mount.offset.tolist()}
+    finally:
+        world.close()
+    return data, info
+
+
+def _worker_init() -> None:
+    os.environ["OMP_NUM_THREADS"] = "1"
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+
+def capture_in_sim(
+    setup: SimSetup,
+    q_targets: np.ndarray,
+    settings: CaptureSettings,
+    *,
+    workers: int = 2,
+    progress: Callable[[int], None] | None = None,
+) -> tuple[CalibrationData, dict]:
+    """Capture ``q_targets`` on simulated worlds; returns the merged data and run info.
+
+    Tasks of :data:`POSES_PER_TASK` consecutive poses each build their own
+    world seeded with ``(setup.seed, task index)``, so the numbers do not depend
+    on ``workers``' scheduling (they do depend on the task split, which depends
+    only on the number of poses).
+    """
+    q_targets = np.asarray(q_targets, float)
+    n = len(q_targets)
+    n_tasks = max(1, math.ceil(n / POSES_PER_TASK))
+    bounds = np.linspace(0, n, n_tasks + 1).round().astype(int)
+    seeds = np.random.SeedSequence(setup.seed).generate_state(n_tasks)
+    tasks = [(setup, settings, q_targets[a:b], int(a), int(s))
+             for a, b, s in zip(bounds[:-1], bounds[1:], seeds, strict=True)]
+    t0 = time.perf_counter()
+    results: list = [None] * n_tasks
+    if workers <= 1 or n_tasks == 1:
+        for j, task in enumerate(tasks):
+            results[j] = _task(task)
+            if progress:
+                progress(len(task[2]))
+    else:
+        # spawn: fresh interpreters that read OMP_NUM_THREADS before numpy loads.
+        saved = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+        _worker_init()
+        try:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
+                                     initializer=_worker_init) as pool:
+                futures = {pool.submit(_task, task): j for j, task in enumerate(tasks)}
+                from concurrent.futures import as_completed
+
+                for fut in as_completed(futures):
+                    j = futures[fut]
+                    results[j] = fut.result()
+                    if progress:
+                        progress(len(tasks[j][2]))
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+    wall = time.perf_counter() - t0
+    parts = [r[0] for r in results]
+    infos = [r[1] for r in results]
+    data = merge(parts)
+    info = {"capture_wall_s": wall, "tasks": n_tasks, "workers": workers,
+            "sim_time_s": float(sum(i["sim_s"] for i in infos)),
+            "task_wall_s": [i["wall_s"] for i in infos],
+            "held_fraction": float(sum(i["held_steps"] for i in infos))
+            / max(1, sum(i["steps"] for i in infos)),
+            "render_counts": {k: int(sum(i["render_counts"].get(k, 0) for i in infos))
+                              for k in ("rendered", "reused", "blank")},
+            "true_mount_offset": infos[0]["true_mount_offset"]}
+    return data, info
