@@ -54,15 +54,17 @@ PROFILE_HALF_LENGTH = 4.0
 #: Half-width (samples) of the window the edge "ink" is integrated over: 2 px,
 #: wider than the edge's blur (pixel box 0.5 px + bilinear tent 1 px).
 EDGE_WINDOW_SAMPLES = 8
-#: Variance (px^2) of the blur between the scene and the sampled profiles:
-#: pixel area integration (box, 1/12) plus bilinear interpolation (tent, 1/6).
+#: Variance (px^2) of the blur between the scene and the sampled profiles of
+#: an ideal area-sampling sensor: pixel area (box, 1/12) plus bilinear
+#: interpolation (tent, 1/6). The default measures it from the image instead.
 EDGE_BLUR_VARIANCE = 1.0 / 12.0 + 1.0 / 6.0
 #: Spacing (px) of the samples along a profile.
 PROFILE_STEP = 0.25
 _STEPS = np.arange(-PROFILE_HALF_LENGTH, PROFILE_HALF_LENGTH + 1e-9, PROFILE_STEP)
-#: Rays whose inside level differs from the median by more than this fraction
-#: of the contrast are dropped (specular spot, occluder).
-LEVEL_OUTLIER_FRACTION = 0.25
+#: Rays whose inside level differs from its neighbours' (or whose outside level
+#: differs from the background) by more than this fraction of the contrast are
+#: dropped (specular spot, occluder).
+LEVEL_OUTLIER_FRACTION = 0.15
 
 
 @dataclass(frozen=True)
@@ -85,6 +87,8 @@ class EdgeScan:
         Centroid of the thresholded blob (distorted full-sensor px).
     blob_radius : float
         sqrt(area / pi) of the thresholded blob (px).
+    blur_variance : float
+        Variance (px^2) of the edge spread used for the curvature correction.
     """
 
     points: np.ndarray
@@ -95,6 +99,7 @@ class EdgeScan:
     noise_sigma: float
     blob_center: np.ndarray
     blob_radius: float
+    blur_variance: float
 
 
 def as_grey(image: np.ndarray, camera: Camera, roi: Window | None) -> np.ndarray:
@@ -205,6 +210,22 @@ def _coarse_blob(grey: np.ndarray) -> tuple[tuple[int, int, int, int], int, floa
     return (x, y, bw + k, bh + k), polarity, bg, sigma
 
 
+def _profile_variance(nrm: np.ndarray, s0: np.ndarray, lo: np.ndarray, edge: np.ndarray) -> float:
+    """Median over rays of the edge spread's variance (px^2) in the integration window.
+
+    The spread function is the drop of the normalised profile per sample;
+    its second moment about the edge is the variance of the blur (optics,
+    pixel area, renderer anti-aliasing) plus that of the bilinear sampling.
+    """
+    idx = lo[:, None] + np.arange(2 * EDGE_WINDOW_SAMPLES + 2)[None, :]
+    seg = np.take_along_axis(nrm, idx, axis=1)
+    drop = seg[:, :-1] - seg[:, 1:]
+    mid = s0[:, None] + (idx[:, :-1] + 0.5) * PROFILE_STEP - edge[:, None]
+    var = (drop * mid * mid).sum(axis=1) / np.maximum(drop.sum(axis=1), 1e-6)
+    # The step itself spreads over one sample: remove its own variance.
+    return max(_median(var) - PROFILE_STEP**2 / 12, 0.0)
+
+
 @lru_cache(maxsize=64)
 def _ray_table(n_rays: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Angles, cosines and sines of ``n_rays`` equally spaced rays."""
@@ -216,7 +237,7 @@ def scan_edges(
     grey: np.ndarray,
     offset: tuple[int, int] = (0, 0),
     n_rays: int | None = None,
-    blur_variance: float = EDGE_BLUR_VARIANCE,
+    blur_variance: float | None = None,
 ) -> EdgeScan:
     """Sub-pixel edge points of the single ball in ``grey``.
 
@@ -228,9 +249,11 @@ def scan_edges(
         Full-sensor pixel (u0, v0) of ``grey[0, 0]``.
     n_rays : int or None
         Number of rays; None picks about one per pixel of circumference.
-    blur_variance : float
+    blur_variance : float or None
         Variance (px^2) of the image blur plus bilinear sampling, for the
-        curvature correction of the edge (see ``EDGE_BLUR_VARIANCE``).
+        curvature correction of the edge; None measures it from the edge
+        profiles themselves (their second moment), so the correction fits
+        whatever optics or renderer made the image.
 
     Raises
     ------
@@ -280,7 +303,7 @@ def scan_edges(
     semi_a, semi_b, phi = d1 / 2, d2 / 2, np.deg2rad(ang)
     if n_rays is None:
         n_rays = int(np.clip(np.pi * (semi_a + semi_b), 48, 256))
-    t, ct, st = _ray_table(n_rays)
+    _, ct, st = _ray_table(n_rays)
     cp, sp = np.cos(phi), np.sin(phi)
     cu, su = ct * cp + st * sp, st * cp - ct * sp  # cos, sin of (t - phi)
     q = (cu / semi_a) ** 2 + (su / semi_b) ** 2
@@ -295,7 +318,10 @@ def scan_edges(
     contrast = polarity * (fg - bg)
     span = inside - outside
     # Drop rays whose levels are off (specular spot, occluder, neighbour).
-    good = (np.abs(inside - _median(inside)) < LEVEL_OUTLIER_FRACTION * contrast) & (
+    # (inside levels against their neighbours' so that smooth shading passes).
+    ext = np.concatenate([inside[-4:], inside, inside[:4]])
+    local = np.convolve(ext, np.full(9, 1 / 9), mode="valid")
+    good = (np.abs(inside - local) < LEVEL_OUTLIER_FRACTION * contrast) & (
         np.abs(outside - polarity * bg) < LEVEL_OUTLIER_FRACTION * contrast
     )
     # 0 outside .. 1 inside, with each ray's own levels (robust to shading).
@@ -321,12 +347,16 @@ def scan_edges(
     rr = r_exp[rows]
     a2, b2 = semi_a * semi_a, semi_b * semi_b
     rho = (rr * rr * (a2 * su[rows] ** 2 / b2 + b2 * cu[rows] ** 2 / a2)) ** 1.5 / (semi_a * semi_b)
-    r_edge = s[rows, 0] + lo_idx * PROFILE_STEP + ink + blur_variance / (2 * rho)
+    r_ink = s[rows, 0] + lo_idx * PROFILE_STEP + ink
+    if blur_variance is None:
+        blur_variance = _profile_variance(nrm[rows], s[rows, 0], lo_idx, r_ink)
+    r_edge = r_ink + blur_variance / (2 * rho)
     pts = np.empty((len(rows), 2))
     pts[:, 0] = r_edge * ct[rows] + (ecx + x0 + offset[0])
     pts[:, 1] = r_edge * st[rows] + (ecy + y0 + offset[1])
     return EdgeScan(
         points=pts,
+        blur_variance=float(blur_variance),
         n_rays=n_rays,
         polarity=polarity,
         background=bg,

@@ -25,6 +25,10 @@ FLAG_RMS_PX = 0.15
 #: Cone asymmetry above which a measurement is flagged (noise gives < 1e-3).
 FLAG_ASYMMETRY = 0.01
 
+#: Beyond these the fit is not a ball's image at all: raise instead of flagging.
+REJECT_RMS_PX = 0.5
+REJECT_ASYMMETRY = 0.1
+
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-10)
 
 
@@ -140,6 +144,12 @@ def measure_ball(
         )
     cone = cone_from_conic(fit.conic, camera)
     exact_pos, asymmetry = sphere_from_cone(cone, radius)
+    if fit.rms > REJECT_RMS_PX or asymmetry > REJECT_ASYMMETRY:
+        raise BallOccludedError(
+            f"the edge is not one sphere's silhouette (residual {fit.rms:.2f} px RMS, limit "
+            f"{REJECT_RMS_PX}; cone asymmetry {asymmetry:.3g}, limit {REJECT_ASYMMETRY}): "
+            "the ball is occluded or merged with something"
+        )
     ellipse = ellipse_of(fit.conic)
     if method == "exact":
         position = exact_pos
