@@ -40,6 +40,11 @@ class MeasurementNoise:
     moves it along the ray by ``d^2 sigma_radius_px / (f R)`` — at 0.5 m and
     f = 600 px that is ~22x the lateral error for equal pixel errors.
 
+    The defaults are the spread measured on the simulator's images with the
+    ``exact`` method (150 frames of a still ball at 0.3-0.8 m depth, on and off
+    axis, sensor noise 2.5 grey levels): centre 0.012-0.015 px, radius
+    0.0015-0.0027 px — e.g. 12 um across and 50 um along the ray at 0.5 m.
+
     Attributes
     ----------
     sigma_center_px : float
@@ -51,9 +56,9 @@ class MeasurementNoise:
         not capture (kinematic model, resolver quantisation).
     """
 
-    sigma_center_px: float = 0.05
-    sigma_radius_px: float = 0.05
-    sigma_floor: float = 1e-4
+    sigma_center_px: float = 0.015
+    sigma_radius_px: float = 0.0025
+    sigma_floor: float = 5e-6
 
     def __post_init__(self) -> None:
         for name in ("sigma_center_px", "sigma_radius_px", "sigma_floor"):

@@ -150,6 +150,7 @@ class TrackStep:
     feature_error: np.ndarray  # (x, y, Z - Z*) of the estimate at t
     error_vis: np.ndarray  # estimated ball rel. camera minus (0, 0, Z*), camera frame (m)
     v_cmd: np.ndarray  # platform velocity planned this cycle (m/s)
+    v_feedforward: np.ndarray  # its feedforward part: predicted ball velocity (m/s)
     q_ref: np.ndarray  # joint reference sent this cycle (rad)
     qd_ref: np.ndarray  # joint rate sent this cycle (rad/s)
     nis: float
@@ -349,12 +350,14 @@ class VisualTracker:
         last = self._ramps[-1]
         P_act = last.at(t_act)
         v_prev = last.v
+        v_ff = np.zeros(3)
         if self._stopped:
             v_target = np.zeros(3)
         else:
             p_b, v_b = self.estimator.extrapolate(t_act)
             c_pred = self.R.T @ (p_b - self._camera_at(P_model, t_k, t_act))
             v_ball_cam = self.R.T @ v_b if s.feedforward else np.zeros(3)
+            v_ff = self.R @ v_ball_cam
             if c_pred[2] > s.ball_radius:
                 v_target = self.R @ self.law.camera_velocity(c_pred, v_ball_cam)
             else:  # the prediction has the ball at/behind the lens: do not invert L there
@@ -383,7 +386,7 @@ class VisualTracker:
             index=frame.index, t=t_k, q=q_k, window=frame.window,
             ball_cam_meas=c_meas if c_meas is not None else _NAN3,
             ball_pos=ball_pos, ball_vel=ball_vel, platform_model=P_model,
-            feature_error=feature_error, error_vis=error_vis, v_cmd=v_cmd,
+            feature_error=feature_error, error_vis=error_vis, v_cmd=v_cmd, v_feedforward=v_ff,
             q_ref=q_ref, qd_ref=qd_ref, nis=nis, lost=lost, coasting=coasting,
             stopped=self._stopped, saturated=saturated, at_limit=at_limit,
         )

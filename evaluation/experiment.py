@@ -17,12 +17,27 @@ measurement of a frame where the ball was not found).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from controller.tracker import TrackerSettings
+from controller.tracker import TrackerSettings, TrackStep, VisualTracker
+from delta.camera import CAMERA_PERIOD
+from delta.errors import UnreachablePoseError
+from delta.interfaces import Frame, Window
 from delta.params import DeltaParams
+from delta.workspace import reachable
+from evaluation.tip import tip as tip_index
+from sim import trajectories
+from sim.errors import SimError, TrajectoryError
+from sim.trajectories import Trajectory
+from sim.world import World, WorldConfig
+
+#: A true tracking error beyond this (m) after the settling time means the
+#: loop is not tracking any more (the ball is near the edge of the view).
+UNSTABLE_ERROR = 0.1
 
 
 @dataclass(frozen=True)
@@ -71,8 +86,11 @@ class TrialResult:
     error_rms_m, error_max_m : norm of ``error_vis`` (m).
     error_true_rms_m, error_true_max_m : norm of ``error_true`` (m).
     lost_frames : frames without a valid measurement (whole trial).
-    stable : bool — finite, never stopped, true error bounded (see
-        :func:`run_trial`).
+    stable : bool — finite, never stopped, true error below
+        :data:`UNSTABLE_ERROR`, no simulator fault.
+    failure : str — the simulator's complaint if the trial ended early.
+    saturated : (N,) bool — the speed or acceleration limit acted.
+    windows : (N, 4) int — read-out window of frame k (u0, v0, width, height).
     """
 
     t: np.ndarray
@@ -92,6 +110,8 @@ class TrialResult:
     nis: np.ndarray
     lost: np.ndarray
     stopped: np.ndarray
+    saturated: np.ndarray
+    windows: np.ndarray  # (N, 4) int: u0, v0, width, height of the read-out window
     # metrics
     tip: float = float("nan")
     tip_true: float = float("nan")
@@ -101,6 +121,7 @@ class TrialResult:
     error_true_max_m: float = float("nan")
     lost_frames: int = 0
     stable: bool = False
+    failure: str = ""
     settle_time: float = 1.0
     # provenance
     trajectory: str = ""
@@ -123,10 +144,65 @@ class TrialResult:
         }
 
 
+def resolve_trajectory(trajectory: str | Path | Trajectory, seed: int = 0) -> Trajectory:
+    """A trajectory object from a built-in name, a CSV path, or a trajectory itself.
+
+    ``smooth-random`` draws its shape from ``seed``.
+
+    Raises
+    ------
+    sim.errors.TrajectoryError
+        Unknown name, unreadable or invalid CSV file.
+    """
+    if isinstance(trajectory, Trajectory):
+        return trajectory
+    name = str(trajectory)
+    if name in trajectories.BUILTINS:
+        return trajectories.builtin(name, rng=np.random.default_rng(seed))
+    if name.lower().endswith(".csv") or Path(name).exists():
+        return trajectories.from_csv(name)
+    raise TrajectoryError(f"unknown trajectory {name!r}; choose one of "
+                          f"{list(trajectories.BUILTINS)} or give a CSV file (t,x,y,z)")
+
+
+def start_pose(robot: DeltaParams, ball0: np.ndarray, config: WorldConfig,
+               distance: float) -> tuple[float, float, float]:
+    """Where the platform starts: the design camera ``distance`` above the ball's start.
+
+    This is set-up, not controller knowledge (the operator starts the robot
+    above the ball). Falls back to the world's default home when unreachable.
+    """
+    P = np.asarray(ball0, float) - np.asarray(config.mount.offset) - np.array([0.0, 0.0, distance])
+    if bool(reachable(robot, P)):
+        return (float(P[0]), float(P[1]), float(P[2]))
+    return config.home
+
+
+class _FrameKeeper:
+    """A RobotInterface pass-through that remembers the last frame (for kept images)."""
+
+    def __init__(self, robot) -> None:
+        self._robot = robot
+        self.camera = robot.camera
+        self.mount = robot.mount
+        self.frame_period = robot.frame_period
+        self.last: Frame | None = None
+
+    def read_resolvers(self):
+        return self._robot.read_resolvers()
+
+    def command_joints(self, q_ref, qd_ref=None) -> None:
+        self._robot.command_joints(q_ref, qd_ref)
+
+    def next_frame(self, window: Window | None = None) -> Frame:
+        self.last = self._robot.next_frame(window)
+        return self.last
+
+
 def run_trial(
     robot: DeltaParams,
     params: DeltaParams,
-    trajectory: object,
+    trajectory: str | Path | Trajectory,
     *,
     seed: int = 0,
     duration: float = 10.0,
@@ -134,6 +210,9 @@ def run_trial(
     settle_time: float = 1.0,
     keep_images_every: int = 0,
     params_label: str = "",
+    world_config: WorldConfig | None = None,
+    measure=None,
+    on_step=None,
 ) -> TrialResult:
     """Run one tracking trial on the simulator.
 
@@ -144,11 +223,11 @@ def run_trial(
     params : DeltaParams
         The parameter set the controller is given (nominal, calibrated, or
         ``robot`` itself as an oracle).
-    trajectory : str or path or trajectory object
-        A built-in trajectory name, a CSV file (``t,x,y,z``), or a ``sim``
-        trajectory object.
+    trajectory : str or path or Trajectory
+        A built-in trajectory name, a CSV file (``t,x,y,z``), or a trajectory.
     seed : int
-        Seeds the simulator's noise (the controller is deterministic).
+        Seeds the simulator's noise and the ``smooth-random`` shape (the
+        controller itself is deterministic).
     duration : float
         Simulated time (s).
     settings : TrackerSettings, optional
@@ -159,5 +238,108 @@ def run_trial(
         Keep every n-th camera image in ``TrialResult.images`` (0: none).
     params_label : str
         A name for ``params`` in reports ("nominal", "calibrated", "as-built").
+    world_config : WorldConfig, optional
+        Simulator settings; its ``params`` are replaced by ``robot`` and its
+        ``home`` by the start above the ball.
+    measure : callable, optional
+        Replaces ``controller.vision.measure_ball`` (tests).
+    on_step : callable, optional
+        ``on_step(k, step, truth)`` after each cycle (progress, live logging).
+
+    Raises
+    ------
+    sim.errors.TrajectoryError, sim.errors.UnreachableTrajectoryError
+        Unknown/invalid trajectory, or one the camera cannot follow inside the
+        workspace (checked before the trial starts).
     """
-    raise NotImplementedError("run_trial wiring lands with sim/world.py")
+    settings = settings or TrackerSettings()
+    if not (math.isfinite(duration) and duration > 0):
+        raise SimError(f"duration must be a positive number of seconds, got {duration!r}")
+    traj = resolve_trajectory(trajectory, seed)
+    base = world_config or WorldConfig()
+    base = WorldConfig(**{**base.__dict__, "params": robot})
+    home = start_pose(robot, traj.position(0.0), base, settings.distance)
+    config = WorldConfig(**{**base.__dict__, "home": home})
+    n = round(duration / CAMERA_PERIOD)
+    rows: dict[str, list] = {k: [] for k in (
+        "t", "q", "q_ref", "ball_est_pos", "ball_est_vel", "ball_true_pos", "ball_true_vel",
+        "platform_true", "platform_model", "ball_cam_meas", "feature_error", "error_vis",
+        "error_true", "v_cmd", "nis", "lost", "stopped", "saturated", "windows")}
+    images: list[KeptImage] = []
+    failure = ""
+    desired = np.array([0.0, 0.0, settings.distance])
+    with World(config, seed=seed) as world:
+        world.set_ball(traj, check_standoff=settings.distance)
+        keeper = _FrameKeeper(world.robot)
+        tracker = VisualTracker(keeper, params, settings, measure=measure)
+        truth = world.truth
+        for k in range(n):
+            try:
+                st: TrackStep = tracker.step()
+            except (SimError, UnreachablePoseError) as exc:
+                failure = f"t = {world.t:.3f} s: {exc}"
+                break
+            R_wc, c_wc = truth.camera_pose()
+            ball = truth.ball_position()
+            rows["t"].append(st.t)
+            rows["q"].append(st.q)
+            rows["q_ref"].append(st.q_ref)
+            rows["ball_est_pos"].append(st.ball_pos)
+            rows["ball_est_vel"].append(st.ball_vel)
+            rows["ball_true_pos"].append(ball)
+            rows["ball_true_vel"].append(truth.ball_velocity())
+            rows["platform_true"].append(truth.platform_position())
+            rows["platform_model"].append(st.platform_model)
+            rows["ball_cam_meas"].append(st.ball_cam_meas)
+            rows["feature_error"].append(st.feature_error)
+            rows["error_vis"].append(st.error_vis)
+            rows["error_true"].append(R_wc.T @ (ball - c_wc) - desired)
+            rows["v_cmd"].append(st.v_cmd)
+            rows["nis"].append(st.nis)
+            rows["lost"].append(st.lost)
+            rows["stopped"].append(st.stopped)
+            rows["saturated"].append(st.saturated)
+            w = st.window
+            rows["windows"].append((w.u0, w.v0, w.width, w.height))
+            if keep_images_every and k % keep_images_every == 0 and keeper.last is not None:
+                images.append(KeptImage(st.index, st.t, keeper.last.image.copy(),
+                                        (w.u0, w.v0, w.width, w.height)))
+            if on_step is not None:
+                on_step(k, st, truth)
+        lost_frames = tracker.lost_frames
+    arrays = {}
+    for key, vals in rows.items():
+        if key in ("lost", "stopped", "saturated"):
+            arrays[key] = np.array(vals, dtype=bool).reshape(-1)
+        elif key in ("t", "nis"):
+            arrays[key] = np.array(vals, dtype=float).reshape(-1)
+        elif key == "windows":
+            arrays[key] = np.array(vals, dtype=int).reshape(-1, 4)
+        else:
+            arrays[key] = np.array(vals, dtype=float).reshape(-1, 3)
+    result = TrialResult(**arrays, settle_time=settle_time, trajectory=traj.name, seed=seed,
+                         params_label=params_label, settings=settings, images=images,
+                         lost_frames=int(lost_frames), failure=failure)
+    score(result)
+    return result
+
+
+def score(result: TrialResult) -> TrialResult:
+    """Fill in the metrics of ``result`` from its time series (samples after ``settle_time``)."""
+    keep = result.t >= result.settle_time
+    ev, et = result.error_vis[keep], result.error_true[keep]
+    nv = np.linalg.norm(ev, axis=1)
+    nt = np.linalg.norm(et, axis=1)
+    result.tip = tip_index(ev, result.ball_est_vel[keep])
+    result.tip_true = tip_index(et, result.ball_true_vel[keep])
+    finite = nv[np.isfinite(nv)]
+    result.error_rms_m = float(np.sqrt(np.mean(finite**2))) if finite.size else math.nan
+    result.error_max_m = float(np.max(finite)) if finite.size else math.nan
+    result.error_true_rms_m = float(np.sqrt(np.mean(nt**2))) if nt.size else math.nan
+    result.error_true_max_m = float(np.max(nt)) if nt.size else math.nan
+    result.stable = bool(
+        not result.failure and nt.size > 0 and finite.size == nv.size
+        and np.all(np.isfinite(nt)) and not np.any(result.stopped[keep])
+        and result.error_true_max_m < UNSTABLE_ERROR
+    )
+    return result
