@@ -8,7 +8,7 @@ for the ``rt_*`` real-time factors):
 * ``rt_loop_window`` — a closed loop at 120 Hz: a frame with a
   ``window_size`` window around the ball, the ball located in it (threshold
   centroid), the window re-centred on it, the platform commanded above the
-  moving ball (IK + Jacobian);
+  moving ball (one batched IK per frame);
 * ``rt_loop_full`` — the same loop with full frames;
 * ``render_ms_window`` / ``render_ms_full`` — one render alone (ms);
 * ``step_us`` — one physics step with its servo update (us).
@@ -26,7 +26,7 @@ import numpy as np
 
 from delta.camera import CAMERA_PERIOD
 from delta.interfaces import Window
-from delta.kinematics import ik, jacobian
+from delta.kinematics import ik
 from sim import trajectories
 from sim.world import World, WorldConfig
 
@@ -55,6 +55,7 @@ def _loop(duration: float, window_size: int | None) -> float:
         cam = robot.camera
         u, v = cam.cx, cam.cy
         n = round(duration / CAMERA_PERIOD)
+        ahead = np.array([0.0, CAMERA_PERIOD])
         start = time.perf_counter()
         for _ in range(n):
             window = None if window_size is None else Window.around(cam, u, v, window_size)
@@ -62,11 +63,12 @@ def _loop(duration: float, window_size: int | None) -> float:
             rows, cols = np.nonzero(frame.image > 130)
             if len(rows):
                 u, v = frame.window.u0 + cols.mean(), frame.window.v0 + rows.mean()
+            # Reach the IK of the next two exposures' platform targets: one
+            # batched IK call gives the ramp (a controller's share, kept small).
             t_next = frame.t + CAMERA_PERIOD
-            P = traj.position(t_next) - offset
-            q = ik(params, P)
-            qd = np.linalg.solve(jacobian(params, q), traj.velocity(t_next))
-            robot.command_joints(q - qd * CAMERA_PERIOD, qd)
+            q = ik(params, traj.position(t_next + ahead) - offset)
+            qd = (q[1] - q[0]) / CAMERA_PERIOD
+            robot.command_joints(q[0] - qd * CAMERA_PERIOD, qd)
         return duration / (time.perf_counter() - start)
 
 

@@ -45,11 +45,10 @@ import numpy as np
 import pybullet as pb
 
 from delta.camera import BALL_RADIUS, CAMERA_PERIOD, Camera, CameraMount
-from delta.errors import UnreachablePoseError
 from delta.interfaces import Frame, ResolverReading, Window
-from delta.kinematics import fk, ik
+from delta.kinematics import ik
 from delta.params import DeltaParams
-from delta.workspace import JOINT_LIMITS, boundary_margin
+from delta.workspace import JOINT_LIMITS
 from sim import trajectories
 from sim.errors import MechanismError, SimError, UnreachableTrajectoryError
 from sim.resolvers import ResolverModel
@@ -148,6 +147,63 @@ class WorldConfig:
         return CameraMount(self.mount.R_robot_cam, self.mount.offset + np.asarray(self.mount_deviation))
 
 
+class BoundaryGuard:
+    """Distance (m) of the assembly at given arm angles from the workspace boundary, fast.
+
+    The same numbers as ``delta.workspace.boundary_margin(params,
+    delta.kinematics.fk(params, theta - theta0))`` (tested against them) in
+    scalar Python: ~20 us instead of ~300 us of small-array numpy, paid on every
+    joint command.
+    """
+
+    def __init__(self, params: DeltaParams) -> None:
+        self._legs = [
+            (float(params.a[i]), float(params.b[i]), float(params.h[i]), float(params.H[i]),
+             math.cos(params.phi[i]), math.sin(params.phi[i]))
+            for i in range(3)
+        ]
+
+    def margin(self, theta: np.ndarray) -> float:
+        """Smallest per-leg boundary margin (m) at geometric angles ``theta``; -inf if no assembly."""
+        c = []
+        for (a, _b, h, H, cp, sp), th in zip(self._legs, theta.tolist(), strict=True):
+            r = H + a * math.cos(th) - h
+            c.append((r * cp, r * sp, a * math.sin(th)))
+        b = [leg[1] for leg in self._legs]
+        P = _trilaterate(c, b)
+        if P is None:
+            return -math.inf
+        worst = math.inf
+        for a, bi, h, H, cp, sp in self._legs:
+            dx = cp * P[0] + sp * P[1] + h - H
+            cy = -sp * P[0] + cp * P[1]
+            rho = math.hypot(dx, P[2])
+            far = math.hypot(a + rho, cy) - bi
+            near = bi - math.hypot(a - rho, cy)
+            worst = min(worst, far, near)
+        return worst
+
+
+def _trilaterate(c: list[tuple[float, float, float]], r: list[float]):
+    """The lower (larger z) intersection of three spheres, or None (as delta.kinematics.fk)."""
+    d12 = [c[1][k] - c[0][k] for k in range(3)]
+    d = math.sqrt(sum(v * v for v in d12))
+    ex = [v / d for v in d12]
+    d13 = [c[2][k] - c[0][k] for k in range(3)]
+    i = sum(ex[k] * d13[k] for k in range(3))
+    ey = [d13[k] - i * ex[k] for k in range(3)]
+    j = math.sqrt(sum(v * v for v in ey))
+    ey = [v / j for v in ey]
+    ez = [ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2], ex[0] * ey[1] - ex[1] * ey[0]]
+    x = (r[0] ** 2 - r[1] ** 2 + d * d) / (2 * d)
+    y = (r[0] ** 2 - r[2] ** 2 + i * i + j * j) / (2 * j) - (i / j) * x
+    z2 = r[0] ** 2 - x * x - y * y
+    if z2 < 0:
+        return None
+    z = math.sqrt(z2) * (1.0 if ez[2] >= 0 else -1.0)
+    return [c[0][k] + x * ex[k] + y * ey[k] + z * ez[k] for k in range(3)]
+
+
 class World:
     """The simulated robot, ball and camera; see the module docstring.
 
@@ -180,6 +236,7 @@ class World:
             theta_home = ik(cfg.params, np.asarray(cfg.home, float)) + self._theta0
             self.mechanism = DeltaMechanism(self.client, cfg.params, cfg.mechanism, theta_home)
             self._true_mount = cfg.true_mount
+            self._guard = BoundaryGuard(cfg.params)
             self._steps = 0
             self._frame_index = 0
             self._theta_ref = [float(v) for v in theta_home]
@@ -267,24 +324,20 @@ class World:
             raise SimError(f"joint command must be finite, got q_ref={q.tolist()}, qd_ref={qd.tolist()}")
         # A reference with no assembly, or at the stretched/folded boundary,
         # would tear the closed chain apart: refuse it (now and one frame ahead
-        # on the ramp) instead of flailing. One batched fk: ~0.25 ms a command.
+        # on the ramp) instead of flailing.
         lo, hi = JOINT_LIMITS
-        params = self.config.params
-        ahead = np.array([0.0, CAMERA_PERIOD])
-        q_at = np.clip(q + qd * ahead[:, None] + self._theta0, lo, hi) - self._theta0
-        try:
-            margin = np.min(boundary_margin(params, fk(params, q_at)), axis=-1)
-        except UnreachablePoseError:
-            margin = np.full(2, -np.inf)
-        for k in range(2):
-            if not margin[k] >= MIN_BOUNDARY_MARGIN:
+        for ahead in (0.0, CAMERA_PERIOD):
+            theta = np.clip(q + qd * ahead + self._theta0, lo, hi)
+            margin = self._guard.margin(theta)
+            if not margin >= MIN_BOUNDARY_MARGIN:
+                q_at = theta - self._theta0
+                where = ("outside" if margin < 0 else f"within {margin * 1e3:.1f} mm of")
                 raise UnreachableTrajectoryError(
-                    f"joint reference q = {np.round(q_at[k], 5).tolist()} rad at t = "
-                    f"{self.t + ahead[k]:.4f} s puts the platform "
-                    f"{'outside' if margin[k] < 0 else 'within %.1f mm of' % (margin[k] * 1e3)} "
-                    "the workspace boundary (the mechanism cannot follow it); command joint "
-                    f"targets at least {MIN_BOUNDARY_MARGIN * 1e3:.0f} mm inside the workspace",
-                    self.t + float(ahead[k]), tuple(q_at[k].tolist()),
+                    f"joint reference q = {np.round(q_at, 5).tolist()} rad at t = "
+                    f"{self.t + ahead:.4f} s puts the platform {where} the workspace boundary "
+                    "(the mechanism cannot follow it); command joint targets at least "
+                    f"{MIN_BOUNDARY_MARGIN * 1e3:.0f} mm inside the workspace",
+                    self.t + ahead, tuple(q_at.tolist()),
                 )
         self._cmd_q = q.tolist()
         self._cmd_qd = qd.tolist()

@@ -52,3 +52,17 @@ def test_links_are_mapped_to_their_legs(client):
 def test_bad_spec_is_refused():
     with pytest.raises(MechanismError, match="rod_mass must be positive"):
         MechanismSpec(rod_mass=-1.0)
+
+
+def test_drives_reach_6_m_per_s_and_58_m_per_s2():
+    from sim.check import fast_move
+
+    result = fast_move(DeltaParams.table1())
+    # The real robot's figures (issue 3); the planned profile peaks exactly there,
+    # the measured peaks may differ by the servo's ~1 ms lag: 2 % slack.
+    assert result["fast_speed_max_mps"] > 0.98 * 6.0
+    assert result["fast_accel_max_mps2"] > 0.98 * 58.0
+    # Physics stays on the analytic model even at 6 m/s (measured 0.027 mm).
+    assert result["fast_fk_error_max_m"] < 1e-4
+    # Within the drives' torque limit, with margin: the servo never saturates.
+    assert result["fast_torque_max_nm"] < MechanismSpec().max_torque

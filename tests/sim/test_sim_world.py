@@ -169,3 +169,28 @@ def test_bad_configuration_is_refused():
         WorldConfig(steps_per_frame=2)
     assert WorldConfig.steps_for(1e-3) == 9  # 1 ms is shortened to T/9 = 0.926 ms
     assert WorldConfig.steps_for(CAMERA_PERIOD / 8) == 8
+
+
+def test_boundary_guard_matches_the_analytic_model():
+    from delta import DeltaParams
+    from delta.workspace import boundary_margin
+    from sim.world import BoundaryGuard
+
+    params = DeltaParams.table1()
+    guard = BoundaryGuard(params)
+    rng = np.random.default_rng(2)
+    for theta in rng.uniform(*JOINT_LIMITS, size=(200, 3)):
+        expected = np.min(boundary_margin(params, fk(params, theta - params.theta0)))
+        # Same formulas in scalar floats: agreement to rounding (1e-12 m).
+        assert guard.margin(theta) == pytest.approx(expected, abs=1e-12)
+
+
+def test_ball_render_check_meets_issue_thresholds():
+    from sim.check import THRESHOLDS, ball_render
+
+    # A reduced field (centre and a far corner at 0.5 m) keeps the test short;
+    # `robotenis check-sim` runs the full 3 depths x 5 field positions.
+    result = ball_render(depths=(0.5,), field=(0.0, 0.85))
+    assert result["n_ball_positions"] == 3
+    assert result["ball_centre_error_max_px"] <= THRESHOLDS["ball_centre_error_max_px"]
+    assert result["ball_radius_error_max_rel"] <= THRESHOLDS["ball_radius_error_max_rel"]
