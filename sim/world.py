@@ -214,6 +214,10 @@ class World:
         Seeds every random draw of the run (resolver and sensor noise).
     ball : Trajectory or array-like (3,) or None
         The ball's motion or fixed position (m); default :data:`DEFAULT_BALL`.
+    ball_standoff : float or None
+        A moving ball must be trackable by a camera this far above it (m);
+        else :class:`~sim.errors.UnreachableTrajectoryError` names the first
+        time and point where it is not. None skips the check.
     renderer_factory : callable or None
         ``(camera, client=..., noise_sigma=...) -> renderer`` with
         ``.add_ball(radius, position) -> ball`` (``ball.move(p)``) and
@@ -222,7 +226,8 @@ class World:
     """
 
     def __init__(self, config: WorldConfig | None = None, seed: int = 0,
-                 ball: Trajectory | np.ndarray | None = None, renderer_factory=None) -> None:
+                 ball: Trajectory | np.ndarray | None = None, renderer_factory=None,
+                 ball_standoff: float | None = trajectories.DEFAULT_STANDOFF) -> None:
         self.config = config or WorldConfig()
         cfg = self.config
         resolver_seq, camera_seq = np.random.SeedSequence(seed).spawn(2)
@@ -255,7 +260,7 @@ class World:
                 self._renderer = renderer_factory(cfg.camera, client=self.client,
                                                   noise_sigma=cfg.image_noise_std)
                 self._ball = self._renderer.add_ball(cfg.ball_radius, DEFAULT_BALL)
-            self.set_ball(DEFAULT_BALL if ball is None else ball)
+            self.set_ball(DEFAULT_BALL if ball is None else ball, ball_standoff)
             self.mechanism.drive(self._theta_ref, [0.0, 0.0, 0.0])
         except BaseException:
             self.close()
@@ -264,12 +269,14 @@ class World:
         self.truth = Truth(self)
 
     # ------------------------------------------------------------- set-up
-    def set_ball(self, ball: Trajectory | np.ndarray, check_standoff: float | None = None) -> None:
+    def set_ball(self, ball: Trajectory | np.ndarray,
+                 check_standoff: float | None = trajectories.DEFAULT_STANDOFF) -> None:
         """Hang the ball still at a point (m, shape (3,)) or make it follow a trajectory.
 
-        The trajectory's time 0 is *now*. With ``check_standoff`` (m) the
-        trajectory is first checked to be trackable by a camera that far above
-        the ball (:func:`sim.trajectories.check_trackable`).
+        The trajectory's time 0 is *now*. A moving ball is first checked to be
+        trackable by a camera ``check_standoff`` m above it
+        (:func:`sim.trajectories.check_trackable`; None skips the check). A
+        hanging ball is not checked: calibration views it from anywhere.
 
         Raises
         ------
@@ -277,7 +284,7 @@ class World:
             From the check, naming the time and point.
         """
         traj = ball if isinstance(ball, Trajectory) else trajectories.fixed(ball)
-        if check_standoff is not None:
+        if check_standoff is not None and traj.name != "fixed":
             trajectories.check_trackable(self.config.params, traj, self._true_mount.offset,
                                          check_standoff)
         self._ball_traj = traj

@@ -159,7 +159,33 @@ def test_unreachable_ball_trajectory_is_reported():
     with _world() as world:
         far = tr.line(amplitude=1.5, period=20.0, duration=10.0)
         with pytest.raises(UnreachableTrajectoryError, match=r"not trackable at t = "):
-            world.set_ball(far, check_standoff=0.5)
+            world.set_ball(far)
+        world.set_ball(far, check_standoff=None)  # explicitly unchecked: accepted
+    # The world refuses it at construction too (before any physics runs).
+    with pytest.raises(UnreachableTrajectoryError, match=r"'line' is not trackable"):
+        World(WorldConfig(render=False), ball=far)
+
+
+def test_camera_sees_the_ball_where_the_truth_says():
+    from sim.exact_render import ball_coverage
+    from sim.render import BACKGROUND_LEVEL, BALL_LEVEL
+
+    # Platform off to the side of the hanging ball: the ball appears off-centre
+    # (robot x = camera x, robot y = camera y: up-left of the centre here).
+    config = WorldConfig(home=(0.08, 0.05, 0.89), image_noise_std=0.0)
+    with World(config, seed=0) as world:
+        frame = world.robot.next_frame()
+        c_cam = world.truth.ball_in_camera()
+        assert c_cam[0] < 0 and c_cam[1] < 0
+        exact = ball_coverage(world.robot.camera, c_cam, config.ball_radius)
+        got = (frame.image.astype(float) - BACKGROUND_LEVEL) / (BALL_LEVEL - BACKGROUND_LEVEL)
+        v, u = np.mgrid[0:exact.shape[0], 0:exact.shape[1]]
+        centre_exact = np.array([(exact * u).sum(), (exact * v).sum()]) / exact.sum()
+        centre_got = np.array([(got * u).sum(), (got * v).sum()]) / got.sum()
+        assert centre_got[0] < world.robot.camera.cx and centre_got[1] < world.robot.camera.cy
+        # Noiseless, uint8-rounded image: the centroid matches the exact
+        # silhouette of the ball at the true camera pose within 0.05 px.
+        np.testing.assert_allclose(centre_got, centre_exact, atol=0.05)
 
 
 def test_bad_configuration_is_refused():
