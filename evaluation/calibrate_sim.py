@@ -50,6 +50,7 @@ STATIC_TOL = 1e-9
 REST_TOL = 1e-7
 #: Poses per capture task (each task builds its own world).
 POSES_PER_TASK = 25
+VISION_MODES = ("image", "oracle")
 
 
 class StaticSceneRenderer:
@@ -149,7 +150,15 @@ class SimSetup:
     seed: int = 0
     static_render: bool = True
     hold_physics: bool = True
+    #: "image": the vision measures rendered frames; "oracle": the true ball
+    #: centre in the camera frame (diagnosis only: separates vision errors
+    #: from everything else; frames are then not rendered).
+    vision: str = "image"
     world_kwargs: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.vision not in VISION_MODES:
+            raise ValueError(f"vision must be one of {VISION_MODES}, got {self.vision!r}")
 
 
 def make_world(setup: SimSetup, task_seed: int):
@@ -157,19 +166,23 @@ def make_world(setup: SimSetup, task_seed: int):
     from sim.world import World, WorldConfig
 
     cls = _holding_world_class() if setup.hold_physics else World
-    config = WorldConfig(params=setup.truth, **setup.world_kwargs)
+    kwargs = dict(setup.world_kwargs)
+    if setup.vision == "oracle":
+        kwargs["render"] = False
+    config = WorldConfig(params=setup.truth, **kwargs)
     factory = StaticSceneRenderer if setup.static_render else None
     return cls(config, seed=task_seed, ball=np.asarray(setup.ball, float), renderer_factory=factory)
 
 
 def _task(args) -> tuple[CalibrationData, dict]:
     setup, settings, q_targets, offset, task_seed = args
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     world = make_world(setup, task_seed)
     try:
-        data = capture(world.robot, q_targets, settings, index_offset=offset)
+        measure = _oracle(world) if setup.vision == "oracle" else None
+        data = capture(world.robot, q_targets, settings, index_offset=offset, measure=measure)
         renderer = getattr(world, "_renderer", None)
-        info = {"wall_s": time.perf_counter() - t0, "sim_s": world.t,
+        info = {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0, "sim_s": world.t,
                 "held_steps": int(getattr(world, "held_steps", 0)),
                 "steps": round(world.t / world.config.time_step),
                 "render_counts": dict(getattr(renderer, "counts", {})),
@@ -177,6 +190,17 @@ def _task(args) -> tuple[CalibrationData, dict]:
     finally:
         world.close()
     return data, info
+
+
+def _oracle(world):
+    """The true ball centre in the camera frame (reads the truth: diagnosis only)."""
+    from delta.camera import sphere_ellipse
+
+    def measure(frame):
+        c = world.truth.ball_in_camera()
+        return c, sphere_ellipse(world.config.camera, c, world.config.ball_radius).semi_major
+
+    return measure
 
 
 def _worker_init() -> None:
@@ -241,6 +265,7 @@ def capture_in_sim(
     info = {"capture_wall_s": wall, "tasks": n_tasks, "workers": workers,
             "sim_time_s": float(sum(i["sim_s"] for i in infos)),
             "task_wall_s": [i["wall_s"] for i in infos],
+            "capture_cpu_s": float(sum(i["cpu_s"] for i in infos)),
             "held_fraction": float(sum(i["held_steps"] for i in infos))
             / max(1, sum(i["steps"] for i in infos)),
             "render_counts": {k: int(sum(i["render_counts"].get(k, 0) for i in infos))

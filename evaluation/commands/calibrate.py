@@ -74,6 +74,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help=f"where the ball hangs, robot frame, mm (default: {(DEFAULT_BALL * 1e3).tolist()})")
     p.add_argument("--heldout", type=_positive, default=200,
                    help="held-out poses per group for the accuracy check (default: 200)")
+    p.add_argument("--vision", choices=("image", "oracle"), default="image",
+                   help="image: measure rendered frames (default); oracle: use the simulator's true "
+                        "ball position (diagnosis: what the calibration reaches with perfect vision)")
     p.add_argument("--exact-sim", action="store_true",
                    help="step the physics and render every frame (no static-scene shortcuts; slower, "
                         "same numbers to measurement precision)")
@@ -110,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
     heldout = _heldout(nominal, truth, res.params, args.seed, args.heldout, ball) if truth else None
     settings = {"poses": data.n_poses, "images": int(np.median(data.n_images)), "seed": args.seed,
                 "solver": args.solver, "data": str(args.data) if args.data else None,
-                "ball_m": ball.tolist(), "method": args.method}
+                "ball_m": ball.tolist(), "method": args.method,
+                "vision": args.vision if args.data is None else None}
     if info:
         settings["sim"] = {k: v for k, v in info.items() if k != "capture_wall_s"}
     timings["total_s"] = time.perf_counter() - t_start
@@ -129,7 +133,8 @@ def _capture(args, nominal: DeltaParams, truth: DeltaParams, ball: np.ndarray):
     rng = np.random.default_rng(np.random.SeedSequence([args.seed, 1]))
     poses = select_poses(nominal, rng, args.poses, camera=camera, mount=mount, ball=ball)
     setup = SimSetup(truth=truth, ball=tuple(ball.tolist()), seed=args.seed,
-                     static_render=not args.exact_sim, hold_physics=not args.exact_sim)
+                     static_render=not args.exact_sim, hold_physics=not args.exact_sim,
+                     vision=args.vision)
     settings = CaptureSettings(n_images=args.images, method=args.method)
     bar = None
     if not args.quiet:
