@@ -61,6 +61,8 @@ EDGE_BLUR_VARIANCE = 1.0 / 12.0 + 1.0 / 6.0
 #: Spacing (px) of the samples along a profile.
 PROFILE_STEP = 0.25
 _STEPS = np.arange(-PROFILE_HALF_LENGTH, PROFILE_HALF_LENGTH + 1e-9, PROFILE_STEP)
+_WINDOW_OFFSETS = np.arange(2 * EDGE_WINDOW_SAMPLES + 2)
+_WINDOW_MIDS = (_WINDOW_OFFSETS[:-1] + 0.5) * PROFILE_STEP
 #: Rays whose inside level differs from its neighbours' (or whose outside level
 #: differs from the background) by more than this fraction of the contrast are
 #: dropped (specular spot, occluder).
@@ -210,17 +212,17 @@ def _coarse_blob(grey: np.ndarray) -> tuple[tuple[int, int, int, int], int, floa
     return (x, y, bw + k, bh + k), polarity, bg, sigma
 
 
-def _profile_variance(nrm: np.ndarray, s0: np.ndarray, lo: np.ndarray, edge: np.ndarray) -> float:
+def _profile_variance(seg: np.ndarray, edge: np.ndarray) -> float:
     """Median over rays of the edge spread's variance (px^2) in the integration window.
 
-    The spread function is the drop of the normalised profile per sample;
-    its second moment about the edge is the variance of the blur (optics,
-    pixel area, renderer anti-aliasing) plus that of the bilinear sampling.
+    ``seg`` holds each ray's normalised profile over its window (rows) and
+    ``edge`` the edge's distance from the window's first sample (px). The
+    spread function is the drop of the profile per sample; its second moment
+    about the edge is the variance of the blur (optics, pixel area, renderer
+    anti-aliasing) plus that of the bilinear sampling.
     """
-    idx = lo[:, None] + np.arange(2 * EDGE_WINDOW_SAMPLES + 2)[None, :]
-    seg = np.take_along_axis(nrm, idx, axis=1)
     drop = seg[:, :-1] - seg[:, 1:]
-    mid = s0[:, None] + (idx[:, :-1] + 0.5) * PROFILE_STEP - edge[:, None]
+    mid = _WINDOW_MIDS[None, :] - edge[:, None]
     var = (drop * mid * mid).sum(axis=1) / np.maximum(drop.sum(axis=1), 1e-6)
     # The step itself spreads over one sample: remove its own variance.
     return max(_median(var) - PROFILE_STEP**2 / 12, 0.0)
@@ -337,19 +339,17 @@ def scan_edges(
     # the normalised profile over a window around the crossing (trapezoid
     # rule). Unlike the half-level crossing it has no error that depends on
     # the edge's sub-pixel phase (up to 0.09 px for box-sampled pixels).
-    csum = np.cumsum(nrm[rows], axis=1)
-    hi_idx = lo_idx + 2 * wdw + 1
-    r_ = np.arange(len(rows))
-    seg_sum = csum[r_, hi_idx] - csum[r_, lo_idx] + nrm[rows, lo_idx]
-    ink = PROFILE_STEP * (seg_sum - 0.5 * (nrm[rows, lo_idx] + nrm[rows, hi_idx]))
+    seg = np.take_along_axis(nrm[rows], lo_idx[:, None] + _WINDOW_OFFSETS[None, :], axis=1)
+    ink = PROFILE_STEP * (seg.sum(axis=1) - 0.5 * (seg[:, 0] + seg[:, -1]))
     # Blur moves a curved edge inwards by var / (2 rho), rho the radius of
     # curvature (of the initial ellipse, at the ray's point): put it back.
     rr = r_exp[rows]
     a2, b2 = semi_a * semi_a, semi_b * semi_b
     rho = (rr * rr * (a2 * su[rows] ** 2 / b2 + b2 * cu[rows] ** 2 / a2)) ** 1.5 / (semi_a * semi_b)
-    r_ink = s[rows, 0] + lo_idx * PROFILE_STEP + ink
+    r_lo = s[rows, 0] + lo_idx * PROFILE_STEP  # radius of each window's first sample
+    r_ink = r_lo + ink
     if blur_variance is None:
-        blur_variance = _profile_variance(nrm[rows], s[rows, 0], lo_idx, r_ink)
+        blur_variance = _profile_variance(seg, r_ink - r_lo)
     r_edge = r_ink + blur_variance / (2 * rho)
     pts = np.empty((len(rows), 2))
     pts[:, 0] = r_edge * ct[rows] + (ecx + x0 + offset[0])
