@@ -60,14 +60,39 @@ from delta.camera import BALL_RADIUS
 
 #: Sides of the impostor polygons.
 POLYGON_SIDES = 64
-#: Width (m, in the disc plane) of the rim's coverage ramp: 2 px at 0.8 m for
-#: a 600 px focal length; sampled once per pixel a ramp >= 2 px integrates to
-#: within ~2e-4 of the true area.
+#: Width (m, in the disc plane) of the rim's coverage ramp: 2 px at 0.8 m and
+#: 5.3 px at 0.3 m for a 600 px focal length. Sampled once per pixel, the
+#: smootherstep ramp integrates to within 1e-4 of the true area for any width
+#: of 2-5 px (the linear ramp needs > 3 px and resonates at half-integers).
 RAMP_WIDTH = 0.0027
-#: Width (m) of the ring's flat inner band (coverage 1) inside the ramp.
-INNER_BAND = 0.0027
-#: Texels across the ramp texture (nearest-texel lookup: 1/256 coverage steps).
+#: Texels across the ramp texture (nearest-texel lookup: 1/255 steps in t).
 TEXELS = 256
+
+
+def ramp_profile(t: np.ndarray) -> np.ndarray:
+    """Coverage across the rim at fraction ``t`` (0 inner edge .. 1 outer edge).
+
+    ``1 - smootherstep(t)`` (Perlin's quintic): C2-smooth, so its spectrum falls
+    as 1/f^3 and one sample per pixel integrates it almost exactly.
+    """
+    t = np.clip(np.asarray(t, dtype=float), 0.0, 1.0)
+    return 1.0 - t * t * t * (t * (6 * t - 15) + 10)
+
+
+def _profile_moment() -> float:
+    """m = 2 int_0^(1/2) s g(s) ds for the unit-width profile g(s) = ramp_profile(s + 1/2).
+
+    A symmetric transition of width w centred on r_c covers pi (r_c^2 + 2 m w^2)
+    (1/24 for a linear ramp); computed once by Simpson's rule on 2001 points.
+    """
+    s = np.linspace(0.0, 0.5, 2001)
+    f = s * ramp_profile(s + 0.5)
+    h = s[1] - s[0]
+    return float(2 * h / 3 * (f[0] + f[-1] + 4 * f[1:-1:2].sum() + 2 * f[2:-1:2].sum()))
+
+
+#: Second-moment constant of :func:`ramp_profile` (see :func:`_profile_moment`).
+PROFILE_MOMENT = _profile_moment()
 
 
 def polygon_factor(sides: int = POLYGON_SIDES) -> float:
@@ -91,9 +116,14 @@ def _write_png(path: str, grey: np.ndarray) -> None:
 
 
 def ramp_texture(client: int) -> int:
-    """Load the ramp texture (black -> white along u) into ``client``; texture id."""
-    # Texel k holds grey k: lookup of u = (0.5 + 255 t) / 256 gives grey round(255 t).
-    grey = np.repeat(np.arange(TEXELS)[None, :], 4, axis=0)
+    """Load the rim texture into ``client``; its id.
+
+    Texel k holds grey ``round(255 (1 - ramp_profile(k / 255)))`` (white =
+    backdrop); the mesh's u = (0.5 + 255 t) / 256 makes nearest-texel lookup
+    pick texel ``round(255 t)``.
+    """
+    grey = np.rint(255 * (1 - ramp_profile(np.arange(TEXELS) / (TEXELS - 1))))
+    grey = np.repeat(grey[None, :], 4, axis=0)
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "ball_ramp.png")
         _write_png(path, grey)
@@ -106,53 +136,49 @@ class RingGeometry:
 
     radius: float
     ramp_width: float = RAMP_WIDTH
-    inner_band: float = INNER_BAND
 
     @property
     def ramp_centre(self) -> float:
-        """r_c: the ramp's mid radius, sqrt(R^2 - w^2/12) so the coverage area is pi R^2."""
-        return float(np.sqrt(self.radius**2 - self.ramp_width**2 / 12))
-
-    @property
-    def ramp_start(self) -> float:
-        return self.ramp_centre - self.ramp_width / 2
-
-    @property
-    def ramp_end(self) -> float:
-        return self.ramp_centre + self.ramp_width / 2
+        """r_c = sqrt(R^2 - 2 m w^2): the rim's coverage then integrates to pi R^2."""
+        return float(np.sqrt(self.radius**2 - 2 * PROFILE_MOMENT * self.ramp_width**2))
 
     @property
     def inner(self) -> float:
-        return self.ramp_start - self.inner_band
+        return self.ramp_centre - self.ramp_width / 2
+
+    @property
+    def outer(self) -> float:
+        return self.ramp_centre + self.ramp_width / 2
 
     @property
     def hole_radius(self) -> float:
-        """Radius (m) inside which the renderer fills coverage 1: mid inner band."""
-        return self.inner + self.inner_band / 2
+        """Radius (m) inside which the renderer fills undrawn pixels as ball.
+
+        A quarter of the way into the rim, where the rim is drawn with coverage
+        ~0.9 (so the fill never touches it) and well clear of rasterisation
+        slivers at the inner polygon edge.
+        """
+        return self.inner + self.ramp_width / 4
 
 
 def ring_mesh(geometry: RingGeometry, sides: int = POLYGON_SIDES):
-    """Vertices (3 sides, 3), uvs (3 sides, 2) and front-facing triangles (4 sides, 3).
+    """Vertices (2 sides, 3), uvs (2 sides, 2) and front-facing triangles (2 sides, 3).
 
-    Three rings (inner edge, ramp start, ramp end) in the local xy plane; the
-    front faces (counter-clockwise seen from +z) face local +z.
+    Two polygons (inner and outer edge of the rim) in the local xy plane; the
+    front faces (counter-clockwise seen from +z) face local +z. Texture u is
+    linear across the rim, so its level sets are concentric regular polygons.
     """
     k = polygon_factor(sides)
     t = 2 * np.pi * np.arange(sides) / sides
     ring = np.stack([np.cos(t), np.sin(t), np.zeros(sides)], axis=1)
-    radii = [geometry.inner, geometry.ramp_start, geometry.ramp_end]
-    vertices = np.vstack([k * r * ring for r in radii])
-    # u = 0: darkness 1 (texel 0, black); u = 1: darkness 0 (white). Inset by half
-    # a texel so nearest-texel lookup never leaves the texture.
-    u_in, u_out = 0.5 / TEXELS, 1 - 0.5 / TEXELS
-    uvs = np.array([[u_in, 0.5]] * (2 * sides) + [[u_out, 0.5]] * sides)
+    vertices = np.vstack([k * geometry.inner * ring, k * geometry.outer * ring])
+    u_in, u_out = 0.5 / TEXELS, (TEXELS - 0.5) / TEXELS
+    uvs = np.array([[u_in, 0.5]] * sides + [[u_out, 0.5]] * sides)
     i = np.arange(sides)
     j = (i + 1) % sides
-    tris = []
-    for a, b in ((0, sides), (sides, 2 * sides)):
-        tris.append(np.stack([a + i, b + i, b + j], axis=1))
-        tris.append(np.stack([a + i, b + j, a + j], axis=1))
-    return vertices, uvs, np.vstack(tris)
+    tris = np.vstack([np.stack([i, sides + i, sides + j], axis=1),
+                      np.stack([i, sides + j, j], axis=1)])
+    return vertices, uvs, tris
 
 
 @dataclass(frozen=True)
@@ -191,8 +217,7 @@ def create_ball(
     client : int
         PyBullet physics client id.
     radius : float
-        Ball radius (m); default the 38 mm ball. Must exceed
-        ``RAMP_WIDTH + INNER_BAND`` (~6 mm).
+        Ball radius (m); default the 38 mm ball. Must exceed ``RAMP_WIDTH``.
     position : array-like, shape (3,)
         Initial centre (m, world frame).
     sides : int
@@ -207,7 +232,7 @@ def create_ball(
     """
     geometry = RingGeometry(float(radius))
     if not (np.isfinite(radius) and geometry.inner > 0):
-        raise ValueError(f"ball radius must be a number of metres > {RAMP_WIDTH + INNER_BAND}, got {radius}")
+        raise ValueError(f"ball radius must be a number of metres > {RAMP_WIDTH}, got {radius}")
     if sides < 16:
         raise ValueError(f"the ball polygon needs at least 16 sides, got {sides}")
     vertices, uvs, tris = ring_mesh(geometry, sides)

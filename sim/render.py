@@ -54,6 +54,8 @@ from delta.interfaces import Window
 from sim.ball import Ball, create_ball, face_camera, move_ball
 from sim.errors import SimError
 
+#: Sub-samples per axis of the distortion resampling box (see resampling_kernel).
+RESAMPLE_SUBSAMPLES = 3
 #: Default grey levels (the same as :mod:`sim.exact_render`).
 BACKGROUND_LEVEL = 60.0
 BALL_LEVEL = 200.0
@@ -92,8 +94,7 @@ class CameraPose:
         R = np.array(self.R_world_cam, dtype=float)
         t = np.array(self.t_world_cam, dtype=float)
         # Cheap checks (this runs every frame): orthonormal to 1e-6, right-handed.
-        if (R.shape != (3, 3) or np.abs(R @ R.T - np.eye(3)).max() > 1e-6
-                or np.dot(np.cross(R[:, 0], R[:, 1]), R[:, 2]) < 0):
+        if R.shape != (3, 3) or np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or _det3(R) < 0:
             raise RenderError(f"R_world_cam must be a 3x3 rotation matrix, got {R.tolist()}")
         if t.shape != (3,) or not np.all(np.isfinite(t)):
             raise RenderError(f"t_world_cam must be 3 finite numbers (m), got {t.tolist()}")
@@ -103,6 +104,12 @@ class CameraPose:
     def camera_from_world(self, points: np.ndarray) -> np.ndarray:
         """World points (..., 3) -> camera frame (..., 3)."""
         return (np.asarray(points, dtype=float) - self.t_world_cam) @ self.R_world_cam
+
+
+def _det3(R: np.ndarray) -> float:
+    """Determinant of a 3x3 matrix in scalar arithmetic (numpy's is slow at this size)."""
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
 def view_matrix(pose: CameraPose) -> list[float]:
@@ -154,6 +161,54 @@ def undistortion_map(camera: Camera) -> np.ndarray:
     return camera.undistort_pixels(np.stack([u, v], axis=-1))
 
 
+def resampling_kernel(camera: Camera, subsamples: int = RESAMPLE_SUBSAMPLES):
+    """Per sensor pixel: a 3x3 footprint in the ideal image and its weights.
+
+    Each sensor pixel is the mean of ``subsamples^2`` bilinear samples of the
+    ideal image, taken at its sub-pixel grid points mapped to ideal pixels —
+    i.e. a box filter over the pixel's preimage convolved with the bilinear
+    tent. Plain bilinear point sampling would beat the distorted grid against
+    the ideal one (a moiré of the total weight each ideal pixel receives,
+    biasing a blob's area by up to ~5e-4 near the corners); the box, matched to
+    the local pixel spacing, cancels those aliases. The sub-sample positions
+    use the map's local Jacobian (central differences): their error is second
+    order, < 1e-4 px. All taps of one pixel fit in a 3x3 block because the
+    sub-samples span < 0.6 ideal px.
+
+    Returns
+    -------
+    iu, iv : ndarray of intp, shape (height, width)
+        Top-left ideal pixel of each 3x3 footprint.
+    weights : ndarray of float32, shape (9, height, width)
+        Weights of the footprint's pixels, row-major (dv, du); they sum to 1.
+    """
+    m = undistortion_map(camera)
+    # Jacobian d(ideal)/d(sensor) by central differences (one-sided at the border).
+    ju = np.gradient(m, axis=1)  # d m / d u, shape (H, W, 2)
+    jv = np.gradient(m, axis=0)
+    offsets = (np.arange(subsamples) + 0.5) / subsamples - 0.5
+    pts = [m + du * ju + dv * jv for dv in offsets for du in offsets]
+    lo = np.floor(np.min(pts, axis=0))  # (H, W, 2): footprint's top-left
+    n = m.shape[0] * m.shape[1]
+    weights = np.zeros((9, n))
+    pixel = np.arange(n)
+    for p in pts:
+        rel = (p - lo).reshape(n, 2)
+        i0 = np.floor(rel).astype(np.intp)  # 0 or 1 in each axis
+        f = rel - i0
+        for dv, wv in ((0, 1 - f[:, 1]), (1, f[:, 1])):
+            for du, wu in ((0, 1 - f[:, 0]), (1, f[:, 0])):
+                # One entry per pixel per call: fancy-index += is safe here.
+                weights[(i0[:, 1] + dv) * 3 + i0[:, 0] + du, pixel] += wv * wu
+    weights /= len(pts)
+    return (lo[..., 0].astype(np.intp), lo[..., 1].astype(np.intp),
+            weights.reshape(9, *m.shape[:2]).astype(np.float32))
+
+
+#: resampling_kernel results per camera model (Camera is frozen, hence hashable).
+_KERNELS: dict[Camera, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
 class InHandCamera:
     """Renders what the in-hand camera sees.
 
@@ -188,15 +243,11 @@ class InHandCamera:
         self.background = float(background)
         self.ball_level = float(ball_level)
         self.balls: list[Ball] = []
-        # Bilinear taps for every sensor pixel, once: the integer ideal pixel at
-        # the top-left of its 2x2 neighbourhood and the four weights (float32).
-        ideal_uv = undistortion_map(camera)
-        base = np.floor(ideal_uv)
-        self._iu = base[..., 0].astype(np.intp)
-        self._iv = base[..., 1].astype(np.intp)
-        fu = (ideal_uv[..., 0] - base[..., 0]).astype(np.float32)
-        fv = (ideal_uv[..., 1] - base[..., 1]).astype(np.float32)
-        self._weights = ((1 - fu) * (1 - fv), fu * (1 - fv), (1 - fu) * fv, fu * fv)
+        # Resampling footprints and weights for every sensor pixel, once per
+        # camera model and process (~2 s for 640x480).
+        if camera not in _KERNELS:
+            _KERNELS[camera] = resampling_kernel(camera)
+        self._iu, self._iv, self._weights = _KERNELS[camera]
 
     # ------------------------------------------------------------ scene
     def add_ball(self, radius: float = BALL_RADIUS, position=(0.0, 0.0, 0.0)) -> Ball:
@@ -282,7 +333,7 @@ class InHandCamera:
         cols = slice(window.u0, window.u0 + window.width)
         iu, iv = self._iu[rows, cols], self._iv[rows, cols]
         U0, V0 = int(iu.min()), int(iv.min())
-        Wr, Hr = int(iu.max()) - U0 + 2, int(iv.max()) - V0 + 2
+        Wr, Hr = int(iu.max()) - U0 + 3, int(iv.max()) - V0 + 3
         view = view_matrix(pose)
         centres = [ball.position() for ball in self.balls]
         try:
@@ -296,9 +347,21 @@ class InHandCamera:
         finally:
             for ball, c in zip(self.balls, centres, strict=True):
                 move_ball(ball.client, ball.body, c)
-        taps = (iv - V0) * Wr + (iu - U0)
-        weights = [w[rows, cols] for w in self._weights]
-        return _bilinear(ideal.ravel(), Wr, taps, weights)
+        # Only sensor pixels whose footprint touches a drawn ideal pixel can be
+        # non-zero: resample just their bounding box (most of a frame is backdrop).
+        out = np.zeros((window.height, window.width), dtype=np.float32)
+        drawn_rows = np.flatnonzero(ideal.any(axis=1))
+        if drawn_rows.size == 0:
+            return out
+        drawn_cols = np.flatnonzero(ideal.any(axis=0))
+        hit = ((iu <= U0 + drawn_cols[-1]) & (iu + 2 >= U0 + drawn_cols[0])
+               & (iv <= V0 + drawn_rows[-1]) & (iv + 2 >= V0 + drawn_rows[0]))
+        hr, hc = np.flatnonzero(hit.any(axis=1)), np.flatnonzero(hit.any(axis=0))
+        sub = (slice(hr[0], hr[-1] + 1), slice(hc[0], hc[-1] + 1))
+        taps = (iv[sub] - V0) * Wr + (iu[sub] - U0)
+        weights = self._weights[:, rows, cols][:, sub[0], sub[1]]
+        out[sub] = _resample(ideal.ravel(), Wr, taps, weights)
+        return out
 
     def _render_ideal(self, view: list[float], u0: int, v0: int, w: int, h: int, s: int = 1) -> np.ndarray:
         """Coverage (float32, (h, w)) of ideal pixels u0.., v0.. rendered at s x and box-averaged."""
@@ -365,12 +428,13 @@ class InHandCamera:
         block[(q < 0) & (block == 0)] = 1.0
 
 
-def _bilinear(flat: np.ndarray, width: int, taps: np.ndarray, weights: list[np.ndarray]) -> np.ndarray:
-    """Bilinear samples of a raveled image ``width`` columns wide.
+def _resample(flat: np.ndarray, width: int, taps: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Apply the 3x3 resampling footprints (see :func:`resampling_kernel`).
 
-    ``taps`` are the flat indices of each sample's top-left neighbour and
-    ``weights`` the four weights (top-left, top-right, bottom-left, bottom-right).
+    ``flat`` is the raveled ideal image, ``width`` columns wide; ``taps`` the
+    flat index of each footprint's top-left pixel; ``weights`` (9, ...).
     """
-    w00, w01, w10, w11 = weights
-    return (flat[taps] * w00 + flat[taps + 1] * w01 + flat[taps + width] * w10
-            + flat[taps + (width + 1)] * w11)
+    out = flat[taps] * weights[0]
+    for k in range(1, 9):
+        out += flat[taps + ((k // 3) * width + k % 3)] * weights[k]
+    return out
