@@ -13,6 +13,11 @@ for the ``rt_*`` real-time factors):
 * ``render_ms_window`` / ``render_ms_full`` — one render alone (ms);
 * ``step_us`` — one physics step with its servo update (us).
 
+Each figure also comes as ``<name>_cpu``, measured with the process's CPU
+time instead of the wall clock: on a shared, loaded machine the wall-clock
+figures shrink with the load, the CPU-time ones estimate what one free core
+gives (``load_average_1min`` is recorded to judge).
+
 The loop's "vision" is a centroid, not the controller's measurement: this
 measures the simulator's share of a tracking loop.
 """
@@ -34,17 +39,32 @@ from sim.world import World, WorldConfig
 STANDOFF = 0.5
 
 
-def _physics(duration: float) -> float:
+class _Clock:
+    """Wall and process-CPU time since construction (s)."""
+
+    def __init__(self) -> None:
+        self._wall, self._cpu = time.perf_counter(), time.process_time()
+
+    def elapsed(self) -> tuple[float, float]:
+        return time.perf_counter() - self._wall, time.process_time() - self._cpu
+
+    def rates(self, simulated: float) -> tuple[float, float]:
+        """Simulated seconds per wall second and per CPU second."""
+        wall, cpu = self.elapsed()
+        return simulated / wall, simulated / max(cpu, 1e-9)
+
+
+def _physics(duration: float) -> tuple[float, float]:
     with World(WorldConfig(render=False)) as world:
         q = world.robot.read_resolvers().q
         world.robot.command_joints(q, np.array([0.05, -0.05, 0.03]))
         n = round(duration / world.config.time_step)
-        start = time.perf_counter()
+        clock = _Clock()
         world.advance(n)
-        return duration / (time.perf_counter() - start)
+        return clock.rates(duration)
 
 
-def _loop(duration: float, window_size: int | None) -> float:
+def _loop(duration: float, window_size: int | None) -> tuple[float, float]:
     """Real-time factor of the closed loop with windows (or full frames when None)."""
     traj = trajectories.circle()
     cfg = WorldConfig()
@@ -56,7 +76,7 @@ def _loop(duration: float, window_size: int | None) -> float:
         u, v = cam.cx, cam.cy
         n = round(duration / CAMERA_PERIOD)
         ahead = np.array([0.0, CAMERA_PERIOD])
-        start = time.perf_counter()
+        clock = _Clock()
         for _ in range(n):
             window = None if window_size is None else Window.around(cam, u, v, window_size)
             frame = robot.next_frame(window)
@@ -69,21 +89,19 @@ def _loop(duration: float, window_size: int | None) -> float:
             q = ik(params, traj.position(t_next + ahead) - offset)
             qd = (q[1] - q[0]) / CAMERA_PERIOD
             robot.command_joints(q[0] - qd * CAMERA_PERIOD, qd)
-        return duration / (time.perf_counter() - start)
+        return clock.rates(duration)
 
 
-def _render_ms(n: int, window_size: int | None) -> float:
+def _render_ms(n: int, window_size: int | None) -> tuple[float, float]:
     with World(WorldConfig()) as world:
         cam = world.robot.camera
-        R, t = world.camera_pose()
-        world._ball.move(world.ball_position())
         window = None if window_size is None else Window.around(cam, cam.cx, cam.cy, window_size)
-        rng = np.random.default_rng(0)
-        world._renderer.render(R, t, window, rng)  # warm-up
-        start = time.perf_counter()
+        world.render(window)  # warm-up
+        clock = _Clock()
         for _ in range(n):
-            world._renderer.render(R, t, window, rng)
-        return (time.perf_counter() - start) / n * 1e3
+            world.render(window)
+        wall, cpu = clock.elapsed()
+        return wall / n * 1e3, cpu / n * 1e3
 
 
 def run(repeat: int = 3, window_size: int = 96, physics_s: float = 4.0, loop_s: float = 2.0,
@@ -92,18 +110,22 @@ def run(repeat: int = 3, window_size: int = 96, physics_s: float = 4.0, loop_s: 
     if repeat < 1:
         raise ValueError(f"repeat must be >= 1, got {repeat}")
 
-    def median(f):
-        return float(np.median([f() for _ in range(repeat)]))
-
-    rt_physics = median(lambda: _physics(physics_s))
+    figures = {}
+    for key, run_once in (
+        ("rt_physics", lambda: _physics(physics_s)),
+        ("rt_loop_window", lambda: _loop(loop_s, window_size)),
+        ("rt_loop_full", lambda: _loop(full_s, None)),
+        ("render_ms_window", lambda: _render_ms(50, window_size)),
+        ("render_ms_full", lambda: _render_ms(10, None)),
+    ):
+        runs = np.array([run_once() for _ in range(repeat)])
+        figures[key] = float(np.median(runs[:, 0]))
+        figures[key + "_cpu"] = float(np.median(runs[:, 1]))
     steps_per_s = 1.0 / WorldConfig().time_step
     return {
-        "rt_physics": rt_physics,
-        "step_us": 1e6 / (rt_physics * steps_per_s),
-        "rt_loop_window": median(lambda: _loop(loop_s, window_size)),
-        "rt_loop_full": median(lambda: _loop(full_s, None)),
-        "render_ms_window": median(lambda: _render_ms(50, window_size)),
-        "render_ms_full": median(lambda: _render_ms(10, None)),
+        **figures,
+        "step_us": 1e6 / (figures["rt_physics"] * steps_per_s),
+        "step_us_cpu": 1e6 / (figures["rt_physics_cpu"] * steps_per_s),
         "window_size_px": window_size,
         "repeat": repeat,
         "physics_step_s": WorldConfig().time_step,

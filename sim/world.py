@@ -412,13 +412,18 @@ class World:
         self.advance(cfg.steps_per_frame - self._steps % cfg.steps_per_frame)
         self._frame_index = self._steps // cfg.steps_per_frame
         reading = self.read_resolvers()
-        if self._renderer is not None:
-            self._ball.move(self.ball_position())
-            R_wc, t_wc = self.camera_pose()
-            image = self._renderer.render(R_wc, t_wc, window, self._camera_rng)
-        else:
-            image = np.zeros((0, 0), dtype=np.uint8)
-        return Frame(reading.t, image, window, reading.q, self._frame_index)
+        return Frame(reading.t, self.render(window), window, reading.q, self._frame_index)
+
+    def render(self, window: Window | None = None) -> np.ndarray:
+        """The camera image of ``window`` now (ball and camera at their true poses), no stepping.
+
+        uint8, shape (height, width); an empty (0, 0) array when rendering is off.
+        """
+        if self._renderer is None:
+            return np.zeros((0, 0), dtype=np.uint8)
+        self._ball.move(self.ball_position())
+        R_wc, t_wc = self.camera_pose()
+        return self._renderer.render(R_wc, t_wc, window, self._camera_rng)
 
 
 class SimRobot:
