@@ -44,6 +44,10 @@ class MeasurementNoise:
     ``exact`` method (150 frames of a still ball at 0.3-0.8 m depth, on and off
     axis, sensor noise 2.5 grey levels): centre 0.012-0.015 px, radius
     0.0015-0.0027 px — e.g. 12 um across and 50 um along the ray at 0.5 m.
+    A moving ball (sub-pixel phase changing every frame) spreads about twice
+    as much along the ray (~100 um at 0.5 m), so the default radius spread is
+    doubled to 0.005 px; with it the tracking NIS averages ~0.8-1 (slightly
+    conservative) instead of spikes beyond the gate.
 
     Attributes
     ----------
@@ -57,7 +61,7 @@ class MeasurementNoise:
     """
 
     sigma_center_px: float = 0.015
-    sigma_radius_px: float = 0.0025
+    sigma_radius_px: float = 0.005
     sigma_floor: float = 5e-6
 
     def __post_init__(self) -> None:

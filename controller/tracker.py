@@ -96,7 +96,7 @@ class TrackerSettings:
     feedforward: bool = True
     estimator_model: str = "ca"
     accel_psd: float = 20.0
-    jerk_psd: float = 1000.0
+    jerk_psd: float = 100.0
     noise: MeasurementNoise = field(default_factory=MeasurementNoise)
     limits: CartesianLimits = field(default_factory=CartesianLimits)
     vision_method: str = "exact"
