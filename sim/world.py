@@ -233,6 +233,7 @@ class World:
         resolver_seq, camera_seq = np.random.SeedSequence(seed).spawn(2)
         self._resolver_rng = np.random.default_rng(resolver_seq)
         self._camera_rng = np.random.default_rng(camera_seq)
+        self._closed = True  # until connected: __del__ and close() are then no-ops
         self.client = pb.connect(pb.DIRECT)
         self._closed = False
         try:
@@ -295,6 +296,13 @@ class World:
         if not self._closed:
             self._closed = True
             pb.disconnect(self.client)
+
+    def __del__(self) -> None:
+        # A forgotten close() must not leak PyBullet clients across many trials.
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: pybullet may already be gone
+            pass
 
     def __enter__(self) -> World:
         return self
