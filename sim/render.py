@@ -49,7 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
-from delta.camera import BALL_RADIUS, Camera
+from delta.camera import BALL_RADIUS, Camera, sphere_silhouette_pixels
 from delta.interfaces import Window
 from sim.ball import Ball, create_ball, face_camera, move_ball
 from sim.errors import SimError
@@ -267,6 +267,33 @@ class InHandCamera:
         if self._owns_client and self.client >= 0:
             pb.disconnect(physicsClientId=self.client)
             self.client = -1
+
+    # ------------------------------------------------------------ truth
+    def expected_silhouette(
+        self, R_world_cam: np.ndarray, t_world_cam: np.ndarray, ball: Ball | None = None,
+        n: int = 720,
+    ) -> np.ndarray:
+        """The analytic silhouette of ``ball`` (default: the first) in distorted pixels, (n, 2).
+
+        Ground truth for scoring (what the rendered blob should match).
+
+        Raises
+        ------
+        BallBehindCameraError
+            If the ball is not entirely in front of the camera (its image is
+            then not a closed curve; the render shows only what is in front).
+        """
+        if ball is None:
+            if not self.balls:
+                raise RenderError("no ball to project: add one with add_ball()")
+            ball = self.balls[0]
+        c_cam = CameraPose(R_world_cam, t_world_cam).camera_from_world(ball.position())
+        if c_cam[2] <= ball.radius:
+            raise BallBehindCameraError(
+                f"the ball centre is at z = {c_cam[2]:.4g} m in the camera frame; it must be more "
+                f"than its radius {ball.radius} m in front of the camera to have a silhouette"
+            )
+        return sphere_silhouette_pixels(self.camera, c_cam, ball.radius, n)
 
     # ------------------------------------------------------------ rendering
     def check_window(self, window: Window) -> None:
