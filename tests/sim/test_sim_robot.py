@@ -66,3 +66,14 @@ def test_drives_reach_6_m_per_s_and_58_m_per_s2():
     assert result["fast_fk_error_max_m"] < 1e-4
     # Within the drives' torque limit, with margin: the servo never saturates.
     assert result["fast_torque_max_nm"] < MechanismSpec().max_torque
+
+
+def test_tilt_measure_is_accurate_near_zero():
+    from scipy.spatial.transform import Rotation
+
+    from sim.check import tilt_deg
+
+    # arccos(trace) would lose everything below ~1e-6 deg; the skew form keeps it.
+    for angle in (1e-9, 0.01, 30.0):
+        R = Rotation.from_rotvec(np.deg2rad(angle) * np.array([0.6, 0.0, 0.8])).as_matrix()
+        assert tilt_deg(R) == pytest.approx(angle, rel=1e-6)
