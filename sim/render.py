@@ -205,8 +205,8 @@ def resampling_kernel(camera: Camera, subsamples: int = RESAMPLE_SUBSAMPLES):
             weights.reshape(9, *m.shape[:2]).astype(np.float32))
 
 
-#: resampling_kernel results per camera model (Camera is frozen, hence hashable).
-_KERNELS: dict[Camera, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+#: resampling_kernel results per (camera model, subsamples); Camera is frozen, hence hashable.
+_KERNELS: dict[tuple[Camera, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
 class InHandCamera:
@@ -224,6 +224,9 @@ class InHandCamera:
         Gaussian read noise (grey levels, 1 sigma) when an ``rng`` is given.
     background, ball_level : float
         Grey levels of the backdrop and of the ball (0–255).
+    resample_subsamples : int
+        Sub-samples per axis of the distortion resampling box (1 = plain
+        bilinear point sampling; see :func:`resampling_kernel`).
     """
 
     def __init__(
@@ -233,6 +236,7 @@ class InHandCamera:
         noise_sigma: float = NOISE_SIGMA,
         background: float = BACKGROUND_LEVEL,
         ball_level: float = BALL_LEVEL,
+        resample_subsamples: int = RESAMPLE_SUBSAMPLES,
     ) -> None:
         if not (np.isfinite(noise_sigma) and noise_sigma >= 0):
             raise RenderError(f"noise_sigma must be >= 0 grey levels, got {noise_sigma}")
@@ -245,9 +249,10 @@ class InHandCamera:
         self.balls: list[Ball] = []
         # Resampling footprints and weights for every sensor pixel, once per
         # camera model and process (~2 s for 640x480).
-        if camera not in _KERNELS:
-            _KERNELS[camera] = resampling_kernel(camera)
-        self._iu, self._iv, self._weights = _KERNELS[camera]
+        key = (camera, int(resample_subsamples))
+        if key not in _KERNELS:
+            _KERNELS[key] = resampling_kernel(camera, int(resample_subsamples))
+        self._iu, self._iv, self._weights = _KERNELS[key]
 
     # ------------------------------------------------------------ scene
     def add_ball(self, radius: float = BALL_RADIUS, position=(0.0, 0.0, 0.0)) -> Ball:

@@ -82,7 +82,7 @@ def check_poses(camera: Camera, rng: np.random.Generator, n_random: int = 8,
 
 
 def check_rendering(camera: Camera, rng: np.random.Generator, n_random: int = 8,
-                    depths=CHECK_DEPTHS, radius: float = BALL_RADIUS) -> dict:
+                    depths=CHECK_DEPTHS, radius: float = BALL_RADIUS, **renderer_options) -> dict:
     """Rendered ball vs analytic silhouette over the field of view and depth.
 
     Parameters
@@ -97,6 +97,8 @@ def check_rendering(camera: Camera, rng: np.random.Generator, n_random: int = 8,
         Grid depths (m); random poses are drawn within their range.
     radius : float
         Ball radius (m).
+    **renderer_options
+        Passed to :class:`sim.render.InHandCamera` (e.g. ``resample_subsamples``).
 
     Returns
     -------
@@ -106,7 +108,7 @@ def check_rendering(camera: Camera, rng: np.random.Generator, n_random: int = 8,
         centre error), ``window_vs_full_crop_max_grey``, ``n_poses`` and the
         ``method``.
     """
-    renderer = InHandCamera(camera)
+    renderer = InHandCamera(camera, **renderer_options)
     try:
         ball = renderer.add_ball(radius)
         R, t = np.eye(3), np.zeros(3)  # world = camera frame
