@@ -87,12 +87,19 @@ def fit_conic(points: np.ndarray) -> np.ndarray:
     c = 1.0 - a
     if not 4 * a * c - b * b > 0:
         raise BallOccludedError("edge points do not lie on an ellipse")
-    cn = np.array([[a, b / 2, d / 2], [b / 2, c, e / 2], [d / 2, e / 2, f]])
-    n = np.array([[1 / scale, 0, -mean[0] / scale], [0, 1 / scale, -mean[1] / scale], [0, 0, 1.0]])
-    conic = n.T @ cn @ n
-    conic /= np.linalg.norm(conic)
-    centre_h = np.append(mean, 1.0)
-    return -conic if centre_h @ conic @ centre_h > 0 else conic
+    # Back to pixels, x' = (x - mx) / scale, in scalar arithmetic (3x3 numpy
+    # products cost more than the whole fit at this size).
+    mx, my = float(mean[0]), float(mean[1])
+    k = 1.0 / scale
+    k2 = k * k
+    A, B, C = a * k2, b * k2, c * k2
+    D = d * k - 2 * A * mx - B * my
+    E = e * k - 2 * C * my - B * mx
+    F = A * mx * mx + B * mx * my + C * my * my - d * k * mx - e * k * my + f
+    # Negative inside: the points' centroid is inside, where the value is f.
+    sign = -1.0 if f > 0 else 1.0
+    norm = sign / math.sqrt(A * A + C * C + F * F + (B * B + D * D + E * E) / 2)
+    return np.array([[A, B / 2, D / 2], [B / 2, C, E / 2], [D / 2, E / 2, F]]) * norm
 
 
 def ellipse_of(conic: np.ndarray) -> Ellipse:
@@ -151,13 +158,14 @@ def robust_fit(points: np.ndarray, rounds: int = 3) -> ConicFit:
     conic = fit_conic(points)
     r = sampson_distance(conic, points)
     for _ in range(rounds):
-        sigma = 1.4826 * float(np.median(np.abs(r[inliers])))
+        ar = np.abs(r[inliers])
+        sigma = 1.4826 * float(np.partition(ar, ar.size // 2)[ar.size // 2])
         new = np.abs(r) < max(OUTLIER_SIGMAS * sigma, OUTLIER_FLOOR_PX)
         if new.sum() < MIN_INLIERS:
             raise BallOccludedError(
                 f"only {int(new.sum())} of {n} edge points fit one ellipse: the ball is occluded or not alone"
             )
-        if np.array_equal(new, inliers):
+        if not np.count_nonzero(new != inliers):
             break
         inliers = new
         conic = fit_conic(points[inliers])

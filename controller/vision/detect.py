@@ -13,7 +13,7 @@ Pipeline (all in the pixels of the given image, offsets added at the end):
 3. In a small patch around the blob, *local* levels: background from the
    patch's outer frame, foreground from the blob's core; threshold at the
    middle, outer contour (``cv2.findContours``), initial ellipse
-   (``cv2.fitEllipse``). A contour touching the image edge ->
+   from its moments. A contour touching the image edge ->
    :class:`BallTouchesBorderError`.
 4. Sub-pixel edges: rays from the ellipse centre, sampled across the expected
    edge with one vectorised ``cv2.remap`` (bilinear); on each ray the
@@ -26,6 +26,7 @@ Pipeline (all in the pixels of the given image, offsets added at the end):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -177,16 +178,20 @@ def _blobs(img: np.ndarray, level: float, polarity: int) -> list[np.ndarray]:
     return list(contours)
 
 
-def _coarse_blob(grey: np.ndarray) -> tuple[tuple[int, int, int, int], int, float, float]:
-    """Bounding box (x, y, w, h) of the ball's blob in ``grey``, with polarity, background, sigma.
+def _coarse_blob(grey: np.ndarray) -> tuple[tuple[int, int, int, int], int, float, float, np.ndarray, float]:
+    """Bounding box (x, y, w, h) of the ball's blob in ``grey``.
 
-    The sigma is that of the (possibly downsampled) search image.
+    Also returns the polarity, background level and noise sigma of the
+    (possibly downsampled) search image, the blob's contour in it and the
+    excursion (grey levels) of the most extreme pixel from the background.
     """
     h, w = grey.shape
-    # Downsample big images so the whole-frame search stays cheap (~50 us);
-    # a 4x4 block average keeps balls >= 8 px across as clear blobs.
+    # Subsample big images (every 4th pixel) so the whole-frame search stays
+    # cheap: a ball >= 8 px across still covers >= 4 samples, and the noise
+    # is far below the detection threshold. The fine work is done at full
+    # resolution in a patch around the blob.
     k = 4 if min(h, w) >= 160 else 1
-    small = cv2.resize(grey, (w // k, h // k), interpolation=cv2.INTER_AREA) if k > 1 else grey
+    small = np.ascontiguousarray(grey[::k, ::k]) if k > 1 else grey
     bg, sigma, polarity, excursion = _levels(small)
     need = max(MIN_CONTRAST, MIN_CONTRAST_SIGMAS * sigma)
     if excursion < need:
@@ -209,7 +214,7 @@ def _coarse_blob(grey: np.ndarray) -> tuple[tuple[int, int, int, int], int, floa
             "measure in a window around the expected ball"
         )
     x, y, bw, bh = (int(v) * k for v in cv2.boundingRect(contours[0]))
-    return (x, y, bw + k, bh + k), polarity, bg, sigma
+    return (x, y, bw + k, bh + k), polarity, bg, sigma, contours[0], excursion
 
 
 def _profile_variance(seg: np.ndarray, edge: np.ndarray) -> float:
@@ -262,7 +267,7 @@ def scan_edges(
     BallNotVisibleError, MultipleBlobsError, BallTouchesBorderError
         See the module docstring.
     """
-    (bx, by, bw, bh), polarity, bg, sigma = _coarse_blob(grey)
+    (bx, by, bw, bh), polarity, bg, sigma, contour, excursion = _coarse_blob(grey)
     h, w = grey.shape
     if min(h, w) >= 160:
         # Full frame: local levels and contour in a patch around the blob.
@@ -272,16 +277,17 @@ def scan_edges(
         ring = _frame_pixels(patch).astype(np.float32)
         bg = _median(ring)
         sigma = 1.4826 * _median(np.abs(ring - bg))
+        lo, hi, _, _ = cv2.minMaxLoc(patch)
+        excursion = hi - bg if polarity > 0 else bg - lo
+        contours = _blobs(patch, bg + polarity * excursion / 3, polarity)
+        if not contours:
+            raise BallNotVisibleError("no ball in view: the blob vanished at full resolution")
+        contour = contours[0]
     else:
-        # A window is already local: its frame is the blob's neighbourhood.
+        # A window is already local: its frame is the blob's neighbourhood and
+        # the search found the contour at full resolution.
         x0 = y0 = 0
         patch = grey
-    lo, hi, _, _ = cv2.minMaxLoc(patch)
-    excursion = hi - bg if polarity > 0 else bg - lo
-    contours = _blobs(patch, bg + polarity * excursion / 3, polarity)
-    if not contours:
-        raise BallNotVisibleError("no ball in view: the blob vanished at full resolution")
-    contour = contours[0]
     cx0, cy0, cw, ch = cv2.boundingRect(contour)
     u_lo, v_lo = cx0 + x0, cy0 + y0
     if u_lo == 0 or v_lo == 0 or u_lo + cw >= w or v_lo + ch >= h:
@@ -296,17 +302,23 @@ def scan_edges(
             f"the blob is too small for a ball (area {m['m00']:.1f} px^2, "
             f"needs a radius >= {MIN_RADIUS_PX} px)"
         )
-    (ecx, ecy), (d1, d2), ang = cv2.fitEllipse(contour)
+    # Initial ellipse from the blob's second moments (a filled ellipse has
+    # variance semi_axis^2 / 4 along each axis): 6x cheaper than fitEllipse.
+    ecx, ecy = m["m10"] / m["m00"], m["m01"] / m["m00"]
+    cxx, cyy, cxy = m["mu20"] / m["m00"], m["mu02"] / m["m00"], m["mu11"] / m["m00"]
+    half_tr, diff = (cxx + cyy) / 2, math.hypot((cxx - cyy) / 2, cxy)
+    d1, d2 = 4 * math.sqrt(half_tr + diff), 4 * math.sqrt(max(half_tr - diff, 1e-12))  # diameters
+    phi = 0.5 * math.atan2(2 * cxy, cxx - cyy)  # direction of the major axis
     # Foreground: the blob core (inner 40 % of the ellipse), robust to a specular spot.
     core = patch[int(ecy - d2 / 5) : int(ecy + d2 / 5) + 1, int(ecx - d1 / 5) : int(ecx + d1 / 5) + 1]
-    fg = _median(core.ravel()) if core.size else float(hi if polarity > 0 else lo)
+    fg = _median(core.ravel()) if core.size else bg + polarity * excursion
 
     # Rays from the ellipse centre, sampled across the expected edge.
-    semi_a, semi_b, phi = d1 / 2, d2 / 2, np.deg2rad(ang)
+    semi_a, semi_b = d1 / 2, d2 / 2
     if n_rays is None:
-        n_rays = int(np.clip(np.pi * (semi_a + semi_b), 48, 256))
+        n_rays = min(max(int(math.pi * (semi_a + semi_b)), 48), 256)
     _, ct, st = _ray_table(n_rays)
-    cp, sp = np.cos(phi), np.sin(phi)
+    cp, sp = math.cos(phi), math.sin(phi)
     cu, su = ct * cp + st * sp, st * cp - ct * sp  # cos, sin of (t - phi)
     q = (cu / semi_a) ** 2 + (su / semi_b) ** 2
     r_exp = 1.0 / np.sqrt(q)
@@ -339,7 +351,7 @@ def scan_edges(
     # the normalised profile over a window around the crossing (trapezoid
     # rule). Unlike the half-level crossing it has no error that depends on
     # the edge's sub-pixel phase (up to 0.09 px for box-sampled pixels).
-    seg = np.take_along_axis(nrm[rows], lo_idx[:, None] + _WINDOW_OFFSETS[None, :], axis=1)
+    seg = nrm.ravel()[(rows * n + lo_idx)[:, None] + _WINDOW_OFFSETS[None, :]]
     ink = PROFILE_STEP * (seg.sum(axis=1) - 0.5 * (seg[:, 0] + seg[:, -1]))
     # Blur moves a curved edge inwards by var / (2 rho), rho the radius of
     # curvature (of the initial ellipse, at the ray's point): put it back.
@@ -362,6 +374,6 @@ def scan_edges(
         background=bg,
         foreground=fg,
         noise_sigma=sigma,
-        blob_center=np.array([m["m10"] / m["m00"] + x0 + offset[0], m["m01"] / m["m00"] + y0 + offset[1]]),
+        blob_center=np.array([ecx + x0 + offset[0], ecy + y0 + offset[1]]),
         blob_radius=float(np.sqrt(m["m00"] / np.pi)),
     )

@@ -18,9 +18,18 @@ from delta.camera import Camera
 
 
 def cone_from_conic(conic_px: np.ndarray, camera: Camera) -> np.ndarray:
-    """The back-projected cone (3x3, normalised coordinates, unit norm) of an ideal-pixel conic."""
-    K = camera.K
-    q = K.T @ conic_px @ K
+    """The back-projected cone ``K^T C K`` (3x3, normalised coordinates, unit norm) of a pixel conic."""
+    c = conic_px
+    fx, fy, cx, cy = camera.fx, camera.fy, camera.cx, camera.cy
+    # Written out: K is sparse, and 3x3 numpy products cost more than this.
+    r0 = c[0, 0] * cx + c[0, 1] * cy + c[0, 2]
+    r1 = c[0, 1] * cx + c[1, 1] * cy + c[1, 2]
+    q22 = cx * r0 + cy * r1 + c[0, 2] * cx + c[1, 2] * cy + c[2, 2]
+    q = np.array([
+        [fx * fx * c[0, 0], fx * fy * c[0, 1], fx * r0],
+        [fx * fy * c[0, 1], fy * fy * c[1, 1], fy * r1],
+        [fx * r0, fy * r1, q22],
+    ])
     return q / np.linalg.norm(q)
 
 
