@@ -15,7 +15,7 @@ from importlib.metadata import PackageNotFoundError, version
 from delta.errors import RobotenisError
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMANDS = ("kinematics", "check-sim", "bench", "calibrate")
+COMMANDS = ("reproduce", "kinematics", "check-sim", "bench", "calibrate", "track")
 
 
 def _version() -> str:

@@ -1,0 +1,165 @@
+"""``robotenis track``: one visual tracking trial on the simulator.
+
+The as-built robot ``--robot`` is simulated; the controller is given the
+parameter set ``--params`` (nominal, the as-built oracle, or a calibrated
+file) and tracks the ball along ``--trajectory``. Writes ``DIR/track.json``:
+the metrics (TIP in the paper's form and from ground truth, tracking error
+RMS/max in m after the settling time, lost frames, stability), the settings
+and what was run. ``--series`` also writes the time series to
+``DIR/track_series.npz``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from delta.camera import CAMERA_PERIOD
+from delta.errors import RobotenisError
+from evaluation.commands.common import finite_float, load_params, write_json
+
+
+class TrackCommandError(RobotenisError):
+    """Bad options for ``robotenis track`` (output directory, duration)."""
+
+
+def _positive_float(text: str) -> float:
+    v = finite_float(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return v
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    from controller.tracker import TrackerSettings
+
+    d = TrackerSettings()
+    p = sub.add_parser(
+        "track",
+        help="one visual-servo tracking trial on the simulator (TIP, tracking error)",
+        description=__doc__.split("\n\n")[1],
+    )
+    p.add_argument("--robot", default="table1", metavar="FILE.json|nominal|table1",
+                   help="the as-built robot to simulate (default: table1)")
+    p.add_argument("--params", default="as-built", metavar="nominal|as-built|FILE.json",
+                   help="the parameter set the controller uses: nominal, as-built (the oracle: the "
+                        "--robot truth itself) or a calibrated parameter file (default: as-built)")
+    p.add_argument("--trajectory", default="circle", metavar="NAME|FILE.csv",
+                   help="built-in trajectory (line, circle, figure-eight, smooth-random, ping-pong) "
+                        "or a CSV file t,x,y,z (s, m, robot frame) (default: circle)")
+    p.add_argument("--duration", type=_positive_float, default=10.0, metavar="S",
+                   help="simulated seconds (default: 10)")
+    p.add_argument("--settle", type=finite_float, default=1.0, metavar="S",
+                   help="initial transient left out of the metrics (s, default: 1)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    p.add_argument("--gain", type=_positive_float, default=d.gain,
+                   help=f"visual-loop gain lambda (1/s, default: {d.gain:g})")
+    p.add_argument("--latency", type=int, default=d.latency_periods, metavar="PERIODS",
+                   help=f"capture-to-actuation latency in camera periods (default: {d.latency_periods})")
+    p.add_argument("--estimator", choices=("ca", "cv"), default=d.estimator_model,
+                   help=f"Kalman model: constant acceleration or velocity (default: {d.estimator_model})")
+    p.add_argument("--method", choices=("exact", "paper", "naive"), default=d.vision_method,
+                   help=f"vision method (default: {d.vision_method})")
+    p.add_argument("--out", type=Path, default=Path("results/track"), metavar="DIR",
+                   help="output directory (default: results/track)")
+    p.add_argument("--series", action="store_true", help="also write DIR/track_series.npz")
+    p.set_defaults(func=run)
+
+
+def _check_out_dir(out: Path) -> None:
+    """Create ``out`` and prove it writable before spending minutes on a trial."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".track-probe-"):
+            pass
+    except OSError as exc:
+        raise TrackCommandError(f"cannot write to output directory {out}: {exc.strerror or exc}; "
+                                "choose another --out") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    from controller.tracker import TrackerSettings
+    from evaluation.experiment import resolve_trajectory, run_trial
+
+    robot = load_params(args.robot)
+    params = robot if args.params in ("as-built", "oracle") else load_params(args.params)
+    label = args.params if args.params in ("nominal", "as-built", "table1", "oracle") else \
+        f"file:{Path(args.params).name}"
+    if not 0 <= args.settle < args.duration:
+        raise TrackCommandError(f"--settle {args.settle} s must lie in [0, --duration = {args.duration}) s")
+    if args.latency < 0:
+        raise TrackCommandError(f"--latency must be >= 0 camera periods, got {args.latency}")
+    settings = TrackerSettings(gain=args.gain, latency_periods=args.latency,
+                               estimator_model=args.estimator, vision_method=args.method)
+    trajectory = resolve_trajectory(args.trajectory, args.seed)  # bad name/CSV: fail before any I/O
+    created = not args.out.exists()
+    _check_out_dir(args.out)
+    t0 = time.perf_counter()
+    try:
+        result = run_trial(robot, params, trajectory, seed=args.seed, duration=args.duration,
+                           settings=settings, settle_time=args.settle, params_label=label)
+    except BaseException:
+        if created and not any(args.out.iterdir()):
+            args.out.rmdir()  # leave nothing behind that looks like a result
+        raise
+    wall = time.perf_counter() - t0
+    metrics = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+               for k, v in result.metrics().items()}
+    speed = np.linalg.norm(result.ball_true_vel, axis=1)
+    report = {
+        **metrics,
+        "tip_units": "sum|e| [mm] / sum|v_b| [mm per visual sample of 1/120 s] (dimensionless); "
+                     "tip: controller-visible error and Kalman velocity; tip_true: ground truth",
+        "error_definition": "ball centre relative to the camera minus (0, 0, Z*) in the camera "
+                            "frame; error_*: the controller's estimate, error_true_*: simulator truth",
+        "failure": result.failure or None,
+        "trajectory": result.trajectory,
+        "params": label,
+        "seed": args.seed,
+        "duration_s": args.duration,
+        "settle_s": args.settle,
+        "frames": len(result.t),
+        "ball_speed_max_m_s": float(np.max(speed)) if speed.size else None,
+        "ball_speed_mean_m_s": float(np.mean(speed)) if speed.size else None,
+        "saturated_frames": int(np.sum(result.saturated)),
+        "camera_period_s": CAMERA_PERIOD,
+        "settings": _settings_dict(settings),
+        "wall_s": wall,
+    }
+    out_json = args.out / "track.json"
+    write_json(out_json, report)
+    if args.series:
+        tmp = args.out / ".track_series.tmp.npz"
+        arrays = {f.name: getattr(result, f.name) for f in dataclasses.fields(result)
+                  if isinstance(getattr(result, f.name), np.ndarray)}
+        np.savez_compressed(tmp, **arrays)
+        os.replace(tmp, args.out / "track_series.npz")
+    print(f"{result.trajectory}, controller params {label}, {args.duration:g} s (metrics after "
+          f"{args.settle:g} s):")
+    print(f"  TIP {_fmt(result.tip, '.4f')} (true {_fmt(result.tip_true, '.4f')}); error RMS "
+          f"{_fmt(result.error_rms_m * 1e3, '.3f')} mm, max {_fmt(result.error_max_m * 1e3, '.3f')} mm "
+          f"(true RMS {_fmt(result.error_true_rms_m * 1e3, '.3f')} mm, max "
+          f"{_fmt(result.error_true_max_m * 1e3, '.3f')} mm)")
+    print(f"  lost frames {result.lost_frames}, stable {result.stable}"
+          + (f", FAILED: {result.failure}" if result.failure else ""))
+    print(f"  wrote {out_json}")
+    return 0
+
+
+def _fmt(v: float, spec: str) -> str:
+    return format(v, spec) if math.isfinite(v) else "n/a"
+
+
+def _settings_dict(settings) -> dict:
+    out = {}
+    for f in dataclasses.fields(settings):
+        v = getattr(settings, f.name)
+        out[f.name] = dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v
+    return out
