@@ -36,7 +36,9 @@ Reading of the paper (where it is ambiguous)
   be what the authors ran. The reading here uses the same quantities
   (theta_z, theta_r, theta_e, a_e, b_e = a_e cos theta_z) and is exact up to
   eq. (18)'s approximation ``b_e = a_e cos(theta_z)`` (which drops terms of
-  order ``sin^2(half-angle) tan^2(theta_z)``, < 0.1 % here).
+  order ``sin^2(half-angle) tan^2(theta_z)``): <= 0.015 % of depth on exact
+  conics over the field of view at 0.3-0.8 m, against up to ~0.5-0.9 % for
+  the simplified model alone (``PaperResult.position_simplified``).
 * **Eq. (20)** as printed, ``theta_r = atan(-y_uc / x_uc)``, makes eq. (19)'s
   b_e axis perpendicular to the line from the image centre to the ellipse
   centre only when ``|x_uc| = |y_uc|``; the sphere's ellipse has its minor
