@@ -21,25 +21,29 @@ flat **ring** that :func:`face_camera` turns towards the eye
 and slides along the axis (by ``d - D``, <= 0.6 mm at d >= 0.3 m) before each
 render; the renderer puts it back on the true centre afterwards.
 
-The ring carries a texture ramp: "darkness" (ball coverage) 1 on its inner
-band, falling linearly to 0 across ``RAMP_WIDTH`` (m, in the disc plane; 2 px
-at 0.8 m, 5.3 px at 0.3 m) centred on radius ``r_c``, 0 at its outer edge
-where the backdrop takes over. A linear ramp of width w centred on r_c
-integrates to ``pi (r_c^2 + w^2 / 12)``; choosing ``r_c^2 = R^2 - w^2 / 12``
-makes the image's integrated coverage exactly the sphere silhouette's area
-(like a real lens's point-spread function, which conserves flux). The ramp is
-the anti-aliasing: sampling a >= 2 px linear ramp once per pixel gives the
-area to ~1e-4 where a binary edge is off by 1e-3 (numerical study in the
-module tests and ``benchmarks/bench_render.py``). The ramp's mid-level contour
-sits ``w^2 / (24 r)`` px inside the true edge (0.012 px at 0.8 m), as a blurred
-real edge does.
+The ring is the ball's **rim** and carries a texture: coverage ("darkness")
+falls from 1 at its inner edge to 0 at its outer edge across ``RAMP_WIDTH``
+(m, in the ring's plane: 2 px at 0.8 m, 5.3 px at 0.3 m for f = 600 px) with
+the C2-smooth profile :func:`ramp_profile` (1 - smootherstep), centred on the
+radius r_c. A symmetric transition of width w centred on r_c covers
+``pi (r_c^2 + 2 m w^2)`` (m = :data:`PROFILE_MOMENT` = 1/56), so
+``r_c^2 = R^2 - 2 m w^2`` makes the image's integrated coverage exactly the
+sphere silhouette's area — as a real lens's point-spread function conserves
+flux. The smooth ramp is the anti-aliasing: sampled once per pixel it
+integrates to ~1e-4 of the true area, where a binary (point-sampled) edge is
+off by up to 4e-3 and a linear ramp by 4e-4 (measured in prototypes; the
+shipped figures are in ``benchmarks/bench_render.py``). Its 0.5-level contour
+lies ``m w^2 / R`` inside the true edge (3.5e-4 R, 0.005 px at 0.8 m), as the
+mid-level contour of any blurred curved edge does.
 
-The inside of the ring (a uniform flat-lit ball) is not drawn — every covered
-pixel costs 0.2 us — but filled by the renderer (:mod:`sim.render`) over the
-image of :attr:`Ball.hole_radius`, which lies within the ring's flat inner band.
+The inside of the rim (a uniform flat-lit ball) is not drawn — each covered
+pixel costs the tiny renderer ~0.2 us — but filled by the renderer
+(:mod:`sim.render`) over the image of :attr:`RingGeometry.hole_radius`, a
+quarter of the way into the rim, where the rim itself is drawn with coverage
+~0.9 (the fill only touches undrawn pixels).
 
 The rim polygons (``POLYGON_SIDES``-gons) are enlarged so their areas equal the
-circles' (radial ripple +-(1 - cos(pi/N))/2 = +-3e-4 for N = 64).
+circles' (radial ripple +-(1 - cos(pi/N))/2 = +-6e-4 R for N = 64, 0.02 px at 0.3 m).
 
 The body has no collision shape and mass 0 (kinematic): it is moved with
 ``resetBasePositionAndOrientation`` and never takes part in the physics.

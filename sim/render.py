@@ -3,20 +3,27 @@
 How a frame is made
 -------------------
 1. **Ideal (pinhole) render** of the region of *ideal* pixel space that the
-   requested sensor window needs (the window's distorted pixels undistorted,
-   bounding box + 1 px), with PyBullet's ``ER_TINY_RENDERER`` and an
+   requested sensor window needs (bounding box of the 3x3 resampling
+   footprints of its pixels), with PyBullet's ``ER_TINY_RENDERER`` and an
    off-centre projection matrix whose frustum edges sit on that region's pixel
    edges. The tiny renderer is translation invariant under such off-centre
-   frusta, so a window is pixel-identical to the same crop of a full frame.
+   frusta, so a window equals the same crop of a full frame (to one grey
+   level at a handful of rim pixels: the rasteriser rounds texture
+   coordinates differently under different frusta).
 2. **Ball**: each ball is a camera-facing textured ring whose coverage ramp
    anti-aliases the silhouette (:mod:`sim.ball`); its undrawn inside is filled
    with coverage 1 over the image of the ring's hole (analytic conic, tested
    at global ideal pixel coordinates, so both modes fill the same pixels).
    One render pass, no supersampling: every covered pixel costs the tiny
    renderer ~0.2 us, so drawing only the rim keeps a close ball cheap.
-3. **Distortion**: each sensor pixel centre is mapped to ideal pixels
-   (Brown model of :class:`delta.camera.Camera`, undistortion precomputed once
-   for the whole sensor) and the ideal coverage image is sampled bilinearly.
+3. **Distortion**: each sensor pixel is the mean of 3 x 3 bilinear samples of
+   the ideal coverage image at its sub-pixel points mapped to ideal pixels
+   (Brown model of :class:`delta.camera.Camera`; the map and the resulting
+   3x3-tap weights are precomputed once per camera model,
+   :func:`resampling_kernel`). Plain bilinear point sampling beats the
+   distorted grid against the ideal one and biases a blob's area by up to
+   6e-4 near the corners; the box cancels it (1.0e-4). Only the bounding box
+   of sensor pixels that can see a drawn ideal pixel is resampled.
 4. **Sensor**: grey level ``background + (ball - background) * coverage``,
    plus Gaussian read noise (``noise_sigma`` grey levels, from the
    ``numpy.random.Generator`` passed in), rounded and clipped to uint8.
@@ -24,11 +31,15 @@ How a frame is made
 Appearance and lighting
 -----------------------
 Flat lighting (ambient 1, diffuse 0, specular 0, no shadows): the ball has one
-uniform colour, no shading at the limb, so a threshold at the mid grey level
-finds its true edge. The renderer draws the (black) ball on its white clear
-colour; step 4 maps white -> ``background`` (dark, default 60) and black ->
-``ball_level`` (bright, default 200): a bright ball on a plain dark backdrop,
-like a white ball against black cloth. There is no floor (a floor filling the
+uniform colour, no shading at the limb (a shaded limb would bias any
+threshold or edge detector inwards). The renderer draws the ball's rim black
+to white on its white clear colour; step 4 maps white -> ``background``
+(dark, default 60) and black -> ``ball_level`` (bright, default 200): a bright
+ball on a plain dark backdrop, like a white ball against black cloth.
+The edge is blurred by the rim ramp, a smootherstep 2 px wide at 0.8 m and
+5.3 px at 0.3 m (sigma = w / sqrt(28): 0.4–1.0 px), like a slightly defocused
+lens; it conserves the silhouette's area, and its mid-grey contour lies
+3.5e-4 R inside the true edge (the curvature shift of any blurred edge). There is no floor (a floor filling the
 view costs 50–100 ms a frame). Any other body in the render client would
 appear with inverted brightness; keep the render client for what the camera
 should see (by default the camera owns its own DIRECT client: the tiny
@@ -36,6 +47,11 @@ renderer pays ~0.3 us per triangle in the client *whether in view or not*, so
 a robot's meshes would slow every frame).
 
 Output: ``uint8`` grey, shape ``(window.height, window.width)``.
+
+Limits: accuracy is specified for depths 0.3–0.8 m (measured 1.0e-4 radius,
+0.003 px centre); closer it improves, at 1.0–1.2 m the thinner ramp (1.6 px)
+gives up to 1e-3. A ball not entirely in front of the camera (centre less
+than R in front) is drawn as its rim only (no fill; no elliptic image).
 
 Pixel convention: ``(0, 0)`` is the centre of the top-left pixel. The tiny
 renderer puts pixel centres at ``(i + TINY_PIXEL_OFFSET)`` in its viewport
@@ -63,6 +79,7 @@ BALL_LEVEL = 200.0
 NOISE_SIGMA = 2.5
 #: Where the tiny renderer samples pixel i along each axis, in viewport pixels
 #: from the frustum's left/top edge: i + TINY_PIXEL_OFFSET (textbook: 0.5).
+#: Measured: with (0.5, 0.5) a ball's centroid came out (+0.5, -0.5) px off.
 TINY_PIXEL_OFFSET = (0.0, 1.0)
 NEAR = 0.01
 FAR = 20.0
