@@ -194,11 +194,12 @@ def _task(args) -> tuple[CalibrationData, dict]:
 
 def _oracle(world):
     """The true ball centre in the camera frame (reads the truth: diagnosis only)."""
-    from delta.camera import sphere_ellipse
+    camera, radius = world.config.camera, world.config.ball_radius
 
     def measure(frame):
         c = world.truth.ball_in_camera()
-        return c, sphere_ellipse(world.config.camera, c, world.config.ball_radius).semi_major
+        # Window sizing only: the apparent radius on the axis, +30 % for off-axis stretch.
+        return c, 1.3 * camera.fx * radius / c[2]
 
     return measure
 

@@ -130,8 +130,9 @@ def test_solve_is_fast():
                           np.random.default_rng(0), sigma_c=SIGMA)
     times = []
     for _ in range(5):
-        t = time.perf_counter()
+        t = time.process_time()
         solve(data, NOMINAL)
-        times.append(time.perf_counter() - t)
-    # Issue target 50 ms; measured ~10 ms here. Median of 5 on a loaded machine.
+        times.append(time.process_time() - t)
+    # Issue target 50 ms; ~15 ms measured. CPU time (not wall) and the median of 5,
+    # so other processes on the shared cores do not make the test flaky.
     assert np.median(times) < 0.05, times
