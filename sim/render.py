@@ -41,10 +41,10 @@ The edge is blurred by the rim ramp, a smootherstep 2 px wide at 0.8 m and
 lens; it conserves the silhouette's area, and its mid-grey contour lies
 3.5e-4 R inside the true edge (the curvature shift of any blurred edge).
 There is no floor (a floor filling the view costs 50–100 ms a frame). Any
-other body in the render client would appear with inverted brightness; keep the render client for what the camera
-should see (by default the camera owns its own DIRECT client: the tiny
-renderer pays ~0.3 us per triangle in the client *whether in view or not*, so
-a robot's meshes would slow every frame).
+other body in the render client would appear with inverted brightness; keep
+the render client for what the camera should see (by default the camera owns
+its own DIRECT client: the tiny renderer pays ~0.3 us per triangle in the
+client *whether in view or not*, so a robot's meshes would slow every frame).
 
 Output: ``uint8`` grey, shape ``(window.height, window.width)``.
 
