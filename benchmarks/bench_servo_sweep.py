@@ -11,9 +11,15 @@ used unchanged for every parameter set): the true tracking error (RMS after a
 
 Writes ``benchmarks/results/servo_sweep.json`` and ``servo_sweep.png``.
 
+``--long``: instead, 60 s trials of every built-in trajectory (plus a 1 m/s
+circle) with the as-built oracle and the nominal parameters at the operating
+point — stability and steady error per trajectory; writes
+``servo_long.json`` and ``servo_long.png`` (true tracking error over time).
+
 Run::
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_servo_sweep.py [--quick] [--jobs 2]
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_servo_sweep.py --long [--duration 60]
 """
 
 from __future__ import annotations
@@ -55,6 +61,63 @@ def _trial(job: tuple) -> dict:
     }
 
 
+#: Long-run trajectories: the built-ins, and a circle at 1 m/s (r = 0.15 m, period 0.3 pi s).
+LONG_TRAJECTORIES = ("line", "circle", "figure-eight", "smooth-random", "ping-pong", "circle-1mps")
+
+
+def _long_trial(job: tuple) -> dict:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from delta import DeltaParams
+    from evaluation.experiment import run_trial
+    from sim import trajectories
+
+    name, duration, params_label = job
+    robot = DeltaParams.table1()
+    params = robot if params_label == "as-built" else DeltaParams.nominal()
+    traj = trajectories.circle(period=0.3 * np.pi) if name == "circle-1mps" else name
+    t0 = time.perf_counter()
+    r = run_trial(robot, params, traj, seed=0, duration=duration)
+    speed = np.linalg.norm(r.ball_true_vel, axis=1)
+    err = np.linalg.norm(r.error_true, axis=1)
+    keep = r.t >= r.settle_time
+    return {
+        "trajectory": name, "params": params_label, "duration_s": duration,
+        "ball_speed_max_m_s": float(speed.max()), "ball_speed_mean_m_s": float(speed.mean()),
+        "error_true_rms_mm": r.error_true_rms_m * 1e3, "error_true_max_mm": r.error_true_max_m * 1e3,
+        "error_true_median_mm": float(np.median(err[keep])) * 1e3,
+        "error_rms_mm": r.error_rms_m * 1e3, "tip": r.tip, "tip_true": r.tip_true,
+        "lost_frames": r.lost_frames, "stable": r.stable, "failure": r.failure,
+        "saturated_frames": int(r.saturated.sum()), "wall_s": time.perf_counter() - t0,
+        "series_t": r.t[::6].tolist(), "series_error_true_mm": (err[::6] * 1e3).tolist(),
+    }
+
+
+def _plot_long(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [n for n in LONG_TRAJECTORIES if any(r["trajectory"] == n for r in rows)]
+    fig, axes = plt.subplots(len(names), 1, figsize=(11, 2.0 * len(names)), sharex=True, squeeze=False)
+    for ax, name in zip(axes[:, 0], names, strict=True):
+        for r in rows:
+            if r["trajectory"] == name:
+                ax.plot(r["series_t"], r["series_error_true_mm"], lw=0.7,
+                        label=f"{r['params']}: RMS {r['error_true_rms_mm']:.2f} mm, TIP {r['tip']:.3f}")
+        ax.set_ylabel("|e| (mm)")
+        ax.set_yscale("log")
+        vmax = max(r["ball_speed_max_m_s"] for r in rows if r["trajectory"] == name)
+        ax.set_title(f"{name} (max speed {vmax:.2f} m/s)", fontsize=9)
+        ax.legend(fontsize=7, loc="upper right")
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("t (s)")
+    fig.suptitle("True tracking error over 60 s, operating point, as-built robot (table1)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+
+
 def _plot(rows: list[dict], defaults: dict, path: Path) -> None:
     import matplotlib
 
@@ -92,7 +155,25 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="one trajectory, 2 s trials")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     ap.add_argument("--duration", type=float, default=4.0, help="trial length (s, default 4)")
+    ap.add_argument("--long", action="store_true", help="60 s trials per trajectory instead of sweeps")
     args = ap.parse_args()
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    if args.long:
+        duration = args.duration if args.duration != 4.0 else 60.0
+        jobs = [(n, duration, p) for n in LONG_TRAJECTORIES for p in ("as-built", "nominal")]
+        t0 = time.perf_counter()
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            rows = list(pool.map(_long_trial, jobs))
+        (RESULTS / "servo_long.json").write_text(json.dumps(
+            {"rows": [{k: v for k, v in r.items() if not k.startswith("series")} for r in rows],
+             "wall_s": time.perf_counter() - t0}, indent=2) + "\n")
+        _plot_long(rows, RESULTS / "servo_long.png")
+        for r in rows:
+            print(f"{r['trajectory']:13s} {r['params']:8s} vmax {r['ball_speed_max_m_s']:.2f} m/s  rms "
+                  f"{r['error_true_rms_mm']:7.3f} mm  median {r['error_true_median_mm']:7.3f} mm  max "
+                  f"{r['error_true_max_mm']:7.3f} mm  TIP {r['tip']:.4f} (true {r['tip_true']:.4f})  "
+                  f"lost {r['lost_frames']}  stable {r['stable']}  [{r['wall_s']:.0f} s]")
+        return 0
     trajs = ("circle",) if args.quick else ("circle", "figure-eight", "ping-pong")
     duration = 2.0 if args.quick else args.duration
     d = TrackerSettings()
@@ -104,7 +185,6 @@ def main() -> int:
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         rows = list(pool.map(_trial, jobs))
     wall = time.perf_counter() - t0
-    RESULTS.mkdir(parents=True, exist_ok=True)
     out = {"duration_s": duration, "settle_s": 1.0, "robot": "table1 (as-built), controller given the oracle",
            "defaults": defaults, "wall_s": wall, "rows": rows}
     (RESULTS / "servo_sweep.json").write_text(json.dumps(out, indent=2) + "\n")

@@ -245,6 +245,18 @@ class BallEstimator:
         self.kf.update(np.asarray(z, dtype=float).reshape(3, 1), R=np.asarray(R, dtype=float))
         return inn
 
+    def inflate(self, velocity_std: float, accel_std: float = 0.0) -> None:
+        """Add uncertainty to the velocity (m/s) and acceleration (m/s^2, CA) — a manoeuvre.
+
+        Used when an innovation says the ball changed its motion abruptly (a
+        bounce, a hit): the next update then re-learns the velocity from the
+        measurements instead of trusting the old one.
+        """
+        self._require()
+        self.kf.P[3:6, 3:6] += velocity_std**2 * np.eye(3)
+        if self.order == 3:
+            self.kf.P[6:9, 6:9] += accel_std**2 * np.eye(3)
+
     def extrapolate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Position (m) and velocity (m/s) predicted at time ``t`` without changing the state."""
         self._require()

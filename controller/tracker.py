@@ -85,18 +85,22 @@ class TrackerSettings:
         Longest time (s) the controller follows its prediction without a
         measurement before stopping.
     nis_gate : float
-        Measurements with NIS above this are rejected as outliers (chi-square,
-        3 dof: 25 is a 1e-5 false-alarm rate); ``max_rejections`` in a row
-        restart the filter on the measurement.
+        An innovation with NIS above this (chi-square, 3 dof: 25 is a 1.5e-5
+        false-alarm rate) is taken as a manoeuvre — the ball bounced or was
+        hit: the velocity and acceleration variances are increased by
+        ``maneuver_velocity_std**2`` ((m/s)^2) and ``maneuver_accel_std**2``
+        ((m/s^2)^2) before the update, so the filter re-learns them within a
+        few frames instead of coasting on a stale velocity. Measurements the
+        vision itself flags as doubtful never reach the filter.
     """
 
-    gain: float = 20.0
+    gain: float = 30.0
     distance: float = 0.5
     latency_periods: int = 2
     feedforward: bool = True
     estimator_model: str = "ca"
     accel_psd: float = 20.0
-    jerk_psd: float = 100.0
+    jerk_psd: float = 30.0
     noise: MeasurementNoise = field(default_factory=MeasurementNoise)
     limits: CartesianLimits = field(default_factory=CartesianLimits)
     vision_method: str = "exact"
@@ -107,7 +111,8 @@ class TrackerSettings:
     window_max: int = 240
     max_coast: float = 0.25
     nis_gate: float = 25.0
-    max_rejections: int = 5
+    maneuver_velocity_std: float = 1.0
+    maneuver_accel_std: float = 20.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.latency_periods, int) and self.latency_periods >= 0):
@@ -118,8 +123,10 @@ class TrackerSettings:
                 f"unknown estimator_model {self.estimator_model!r}; choose one of {MODELS}")
         if not (math.isfinite(self.max_coast) and self.max_coast >= 0):
             raise ControllerSettingsError(f"max_coast must be >= 0 (s), got {self.max_coast!r}")
-        if not self.nis_gate > 0 or self.max_rejections < 1:
-            raise ControllerSettingsError("nis_gate must be > 0 and max_rejections >= 1")
+        if not (self.nis_gate > 0 and self.maneuver_velocity_std >= 0 and self.maneuver_accel_std >= 0):
+            raise ControllerSettingsError("nis_gate must be > 0 and the manoeuvre stds >= 0, got "
+                                          f"{self.nis_gate!r}, {self.maneuver_velocity_std!r}, "
+                                          f"{self.maneuver_accel_std!r}")
         if not 0 < self.window_min <= self.window_max:
             raise ControllerSettingsError(
                 f"need 0 < window_min <= window_max, got {self.window_min}, {self.window_max}")
@@ -220,7 +227,7 @@ class VisualTracker:
         self._window: Window = Window.full(robot.camera)
         self._last_index: int | None = None
         self._t_last_meas = -math.inf
-        self._rejections = 0
+        self.maneuvers = 0
         self._stopped = True  # nothing to track until the ball is first seen
         self.lost_frames = 0
         self.dropped_frames = 0
@@ -313,16 +320,13 @@ class VisualTracker:
                 self.estimator.predict(t_k)
                 inn = self.estimator.innovation(z, Rz)
                 nis = inn.nis
-                if inn.nis <= s.nis_gate:
-                    self.estimator.update(z, Rz)
-                    used = True
-                    self._rejections = 0
-                else:
-                    self._rejections += 1
-                    if self._rejections >= s.max_rejections:
-                        self.estimator.initialize(t_k, z, Rz)
-                        used = True
-                        self._rejections = 0
+                if inn.nis > s.nis_gate:
+                    # The ball's motion changed abruptly (bounce) or the model
+                    # is off: open up velocity/acceleration and re-learn them.
+                    self.estimator.inflate(s.maneuver_velocity_std, s.maneuver_accel_std)
+                    self.maneuvers += 1
+                self.estimator.update(z, Rz)
+                used = True
         elif self.estimator.initialized:
             self.estimator.predict(t_k)
         lost = not used
