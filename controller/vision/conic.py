@@ -1,8 +1,7 @@
 """Ellipse (conic) fitting to edge points, with outlier rejection.
 
-The fit is a linear least-squares conic (constraint ``A + C = 1``) on points
-centred and scaled to unit RMS radius, which keeps the normal equations well
-conditioned; the conic is mapped back to pixels.
+The fit is OpenCV's direct (ellipse-specific, Fitzgibbon) least-squares fit;
+the conic is built from its centre, axes and angle.
 Point-to-conic distances use the Sampson (first-order geometric) distance.
 """
 
@@ -11,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from controller.vision.errors import BallOccludedError
@@ -48,58 +48,36 @@ class ConicFit:
 
 
 def fit_conic(points: np.ndarray) -> np.ndarray:
-    """Least-squares conic through ``points`` (n >= 5, shape (n, 2)); 3x3 conic in pixels.
+    """Direct least-squares ellipse through ``points`` (n >= 5, shape (n, 2)); 3x3 conic in pixels.
 
-    Minimises the algebraic distance under the constraint ``A + C = 1``
-    (the trace of the quadratic part), which is invariant to rotating and
-    shifting the points, so the fit does not depend on where the ball is in
-    the image. For edge noise of a few hundredths of a pixel its bias
-    (order sigma^2 / r) is below 1e-5 px.
+    ``cv2.fitEllipseDirect`` (Fitzgibbon's ellipse-specific fit, with its own
+    centring and scaling) returns the ellipse's centre, axes and angle; the
+    conic is built from them in scalar arithmetic. Its bias for edge noise
+    of a few hundredths of a pixel is of order sigma^2 / r: below 1e-5 px.
 
     Raises
     ------
     BallOccludedError
         If the points do not determine an ellipse.
     """
-    p = np.asarray(points, dtype=float)
-    npts = len(p)
-    mean = p.sum(axis=0) / npts
-    q = p - mean
-    scale = math.sqrt(float(np.einsum("ij,ij->", q, q)) / npts)
-    if not scale > 0:
-        raise BallOccludedError("edge points are all at one place: no ellipse")
-    q *= 1.0 / scale
-    x, y = q[:, 0], q[:, 1]
-    m = np.empty((npts, 6))
-    np.multiply(x, x, out=m[:, 5])  # scratch: x^2
-    np.multiply(y, y, out=m[:, 4])  # scratch: y^2
-    np.subtract(m[:, 5], m[:, 4], out=m[:, 0])
-    np.multiply(x, y, out=m[:, 1])
-    m[:, 2] = x
-    m[:, 3] = y
-    m[:, 5] = -m[:, 4]  # right-hand side: -y^2
-    m[:, 4] = 1.0
-    g = m.T @ m  # normal equations and right-hand side in one product
+    p32 = np.ascontiguousarray(points, dtype=np.float32)
     try:
-        a, b, d, e, f = np.linalg.solve(g[:5, :5], g[:5, 5])
-    except np.linalg.LinAlgError as exc:
-        raise BallOccludedError("edge points are degenerate (collinear): no ellipse") from exc
-    c = 1.0 - a
-    if not 4 * a * c - b * b > 0:
+        (cx, cy), (w, h), ang = cv2.fitEllipseDirect(p32)
+    except cv2.error as exc:
+        raise BallOccludedError(f"no ellipse through the edge points ({exc.err})") from exc
+    if not (w > 0 and h > 0 and math.isfinite(w) and math.isfinite(h) and math.isfinite(cx + cy)):
         raise BallOccludedError("edge points do not lie on an ellipse")
-    # Back to pixels, x' = (x - mx) / scale, in scalar arithmetic (3x3 numpy
-    # products cost more than the whole fit at this size).
-    mx, my = float(mean[0]), float(mean[1])
-    k = 1.0 / scale
-    k2 = k * k
-    A, B, C = a * k2, b * k2, c * k2
-    D = d * k - 2 * A * mx - B * my
-    E = e * k - 2 * C * my - B * mx
-    F = A * mx * mx + B * mx * my + C * my * my - d * k * mx - e * k * my + f
-    # Negative inside: the points' centroid is inside, where the value is f.
-    sign = -1.0 if f > 0 else 1.0
-    norm = sign / math.sqrt(A * A + C * C + F * F + (B * B + D * D + E * E) / 2)
-    return np.array([[A, B / 2, D / 2], [B / 2, C, E / 2], [D / 2, E / 2, F]]) * norm
+    # (q1 / a)^2 + (q2 / b)^2 = 1 with q = R^T (p - c): conic [[M, -Mc], [-c^T M, c^T M c - 1]].
+    t = math.radians(ang)
+    ct, st = math.cos(t), math.sin(t)
+    ia, ib = 4.0 / (w * w), 4.0 / (h * h)
+    m00 = ia * ct * ct + ib * st * st
+    m11 = ia * st * st + ib * ct * ct
+    m01 = (ia - ib) * ct * st
+    d0, d1 = -(m00 * cx + m01 * cy), -(m01 * cx + m11 * cy)
+    f = -(d0 * cx + d1 * cy) - 1.0
+    norm = 1.0 / math.sqrt(m00 * m00 + m11 * m11 + f * f + 2 * (m01 * m01 + d0 * d0 + d1 * d1))
+    return np.array([[m00, m01, d0], [m01, m11, d1], [d0, d1, f]]) * norm  # negative inside
 
 
 def ellipse_of(conic: np.ndarray) -> Ellipse:
