@@ -9,8 +9,11 @@ and returns plain numbers (SI units) in a dict:
   2 m/s circle and minimum-jerk point-to-point moves peaking at 2 m/s);
 * :func:`fast_move` — a 1 m straight move peaking at 6 m/s and 58 m/s^2 (the
   real robot's figures), to show the drives can do it;
-* :func:`ball_render` — the rendered ball versus the exact silhouette of the
-  true sphere, across the field of view, in full-frame and window modes.
+* :func:`ball_silhouette` — the rendered ball versus the analytic distorted
+  silhouette of the true sphere, across the field of view and depth, in
+  full-frame and window modes (sim-camera's :mod:`sim.render_check`), and
+  :func:`ball_render`, an independent cross-check against the ray-cast
+  renderer :mod:`sim.exact_render` (keys ``ball_raycast_*``).
 
 "Tilt" is the platform's total rotation angle (its orientation should stay
 the identity: the parallelogram forearms forbid rotation).
@@ -42,6 +45,9 @@ THRESHOLDS = {
     "tilt_moving_max_deg": 0.05,
     "ball_centre_error_max_px": 0.1,
     "ball_radius_error_max_rel": 5e-4,
+    # The independent cross-check against the ray-cast renderer, same limits.
+    "ball_raycast_centre_error_max_px": 0.1,
+    "ball_raycast_radius_error_max_rel": 5e-4,
 }
 
 #: Where the moves happen: a horizontal slab in the middle of the workspace (m).
@@ -285,6 +291,25 @@ def ball_render(config: WorldConfig | None = None, depths=(0.3, 0.5, 0.8),
     }
 
 
+def ball_silhouette(config: WorldConfig, rng: np.random.Generator) -> dict:
+    """The camera engineer's check (:func:`sim.render_check.check_rendering`), flattened.
+
+    Rendered images' coverage moments vs the analytic distorted silhouette's
+    polygon moments, over a 9-point field grid x 4 depths + random poses, both
+    render modes; the issue's two keys are the worst over both modes.
+    """
+    from sim.render_check import check_rendering
+
+    raw = check_rendering(config.camera, rng, radius=config.ball_radius)
+    out = {k: v for k, v in raw.items() if not isinstance(v, dict) and k != "method"}
+    out["n_ball_poses"] = out.pop("n_poses")
+    for mode in ("full", "window"):
+        for key, value in raw[mode].items():
+            out[key.replace("_max", f"_{mode}_max").replace("_rms", f"_{mode}_rms")
+                .replace("_mean", f"_{mode}_mean")] = value
+    return out
+
+
 def run_all(params: DeltaParams, rng: np.random.Generator, *, n_poses: int = 50,
             ball: bool = True) -> dict:
     """Every check; the dict holds the figures and ``violations`` (keys over :data:`THRESHOLDS`)."""
@@ -293,7 +318,9 @@ def run_all(params: DeltaParams, rng: np.random.Generator, *, n_poses: int = 50,
     result.update(fk_moving(params, rng))
     result.update(fast_move(params))
     if ball:
-        result.update(ball_render(WorldConfig(params=params)))
+        result.update(ball_silhouette(WorldConfig(params=params), rng))
+        raycast = ball_render(WorldConfig(params=params))
+        result.update({k.replace("ball_", "ball_raycast_", 1): v for k, v in raycast.items()})
     result["thresholds"] = dict(THRESHOLDS)
     result["violations"] = sorted(k for k, limit in THRESHOLDS.items()
                                   if k in result and not result[k] <= limit)
