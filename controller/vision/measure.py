@@ -22,8 +22,12 @@ FLAG_OUTLIER_FRACTION = 0.05
 #: RMS edge residual (px) above which a measurement is flagged: noiseless
 #: images give ~0.01 px, sigma = 3 grey-level noise ~0.03-0.05 px.
 FLAG_RMS_PX = 0.15
-#: Cone asymmetry above which a measurement is flagged (noise gives < 1e-3).
-FLAG_ASYMMETRY = 0.01
+#: Cone asymmetry above which a measurement is flagged: this floor, or
+#: ``FLAG_ASYMMETRY_SIGMAS * rms / (r sqrt(n))`` (r: apparent radius, px; n:
+#: edge points), the level edge noise alone reaches: measured, the largest of
+#: 40 noisy frames stays below 18 times that scale from 0.3 to 0.8 m.
+FLAG_ASYMMETRY = 0.003
+FLAG_ASYMMETRY_SIGMAS = 30.0
 
 #: Beyond these the fit is not a ball's image at all: raise instead of flagging.
 REJECT_RMS_PX = 0.5
@@ -148,7 +152,7 @@ def measure_ball(
         raise BallOccludedError(
             f"the edge is not one sphere's silhouette (residual {fit.rms:.2f} px RMS, limit "
             f"{REJECT_RMS_PX}; cone asymmetry {asymmetry:.3g}, limit {REJECT_ASYMMETRY}): "
-            "the ball is occluded or merged with something"
+            "the ball is occluded or merged with something, or the camera model is wrong"
         )
     ellipse = ellipse_of(fit.conic)
     if method == "exact":
@@ -162,8 +166,13 @@ def measure_ball(
         flags.append(f"{n_rejected} of {scan.n_rays} edge rays rejected (partly occluded or specular?)")
     if fit.rms > FLAG_RMS_PX:
         flags.append(f"edge residual {fit.rms:.3f} px RMS > {FLAG_RMS_PX} px")
-    if asymmetry > FLAG_ASYMMETRY:
-        flags.append(f"silhouette is not a sphere's (cone asymmetry {asymmetry:.3g} > {FLAG_ASYMMETRY})")
+    noise_scale = min(fit.rms, FLAG_RMS_PX) / (ellipse.equivalent_radius * np.sqrt(n_used))
+    asym_limit = max(FLAG_ASYMMETRY, FLAG_ASYMMETRY_SIGMAS * noise_scale)
+    if asymmetry > asym_limit:
+        flags.append(
+            f"silhouette is not a sphere's (cone asymmetry {asymmetry:.3g} > {asym_limit:.3g}): "
+            "occlusion or a wrong camera model?"
+        )
     return BallMeasurement(
         position=position, method=method, ellipse=ellipse, edge_points=ideal[fit.inliers],
         residual_rms=fit.rms, n_rays=scan.n_rays, n_rejected=n_rejected, asymmetry=asymmetry,

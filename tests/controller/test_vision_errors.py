@@ -134,3 +134,13 @@ def test_ball_too_small():
 def test_bad_radius(ball):
     with pytest.raises(InvalidImageError, match="radius"):
         measure_ball(ball, CAM, -1.0)
+
+
+def test_wrong_camera_model_is_flagged_not_trusted():
+    # A distorted image measured with a distortion-free model: the undistorted
+    # silhouette is no longer a circular cone's section.
+    c = np.array([0.28, 0.20, 0.8])
+    img = render_ball(CAM, c)
+    assert measure_ball(img, CAM, BALL_RADIUS).ok
+    m = measure_ball(img, CAM.without_distortion(), BALL_RADIUS)
+    assert any("wrong camera model" in f for f in m.flags)
