@@ -22,8 +22,8 @@ and slides along the axis (by ``d - D``, <= 0.6 mm at d >= 0.3 m) before each
 render; the renderer puts it back on the true centre afterwards.
 
 The ring is the ball's **rim** and carries a texture: coverage ("darkness")
-falls from 1 at its inner edge to 0 at its outer edge across ``RAMP_WIDTH``
-(m, in the ring's plane: 2 px at 0.8 m, 5.3 px at 0.3 m for f = 600 px) with
+falls from 1 at its inner edge to 0 at its outer edge across its ramp width
+w (m, in the ring's plane), with
 the C2-smooth profile :func:`ramp_profile` (1 - smootherstep), centred on the
 radius r_c. A symmetric transition of width w centred on r_c covers
 ``pi (r_c^2 + 2 m w^2)`` (m = :data:`PROFILE_MOMENT` = 1/56), so
@@ -33,8 +33,15 @@ flux. The smooth ramp is the anti-aliasing: sampled once per pixel it
 integrates to ~1e-4 of the true area, where a binary (point-sampled) edge is
 off by up to 4e-3 and a linear ramp by 4e-4 (measured in prototypes; the
 shipped figures are in ``benchmarks/bench_render.py``). Its 0.5-level contour
-lies ``m w^2 / R`` inside the true edge (3.5e-4 R, 0.005 px at 0.8 m), as the
-mid-level contour of any blurred curved edge does.
+lies ``m w^2 / R`` inside the true edge (<= 4e-4 R, 0.005 px at 0.8 m), as
+the mid-level contour of any blurred curved edge does.
+
+A ramp samples well when it is 2–5 px wide on the image, so the ball has
+three rim variants (ramps :data:`RAMP_WIDTHS` = 1.08, 2.7 and 6.75 mm); each
+render draws the one nearest :data:`TARGET_RAMP_PX` (3.2 px) at the ball's
+distance — for f = 600 px the switches are at 0.32 m and 0.80 m — and parks
+the others beyond the far plane. The edge blur is thus 2–5 px wide at any
+depth from ~0.13 m to ~2 m.
 
 The inside of the rim (a uniform flat-lit ball) is not drawn — each covered
 pixel costs the tiny renderer ~0.2 us — but filled by the renderer
@@ -64,11 +71,21 @@ from delta.camera import BALL_RADIUS
 
 #: Sides of the impostor polygons.
 POLYGON_SIDES = 64
-#: Width (m, in the disc plane) of the rim's coverage ramp: 2 px at 0.8 m and
-#: 5.3 px at 0.3 m for a 600 px focal length. Sampled once per pixel, the
-#: smootherstep ramp integrates to within 1e-4 of the true area for any width
-#: of 2-5 px (the linear ramp needs > 3 px and resonates at half-integers).
+#: Width (m, in the ring's plane) of the middle rim variant's coverage ramp:
+#: 2 px at 0.8 m and 5.3 px at 0.3 m for a 600 px focal length. Sampled once
+#: per pixel, the smootherstep ramp integrates to within 1e-4 of the true area
+#: for any width of 2-5 px (a linear one needs > 3 px and resonates at
+#: half-integer widths).
 RAMP_WIDTH = 0.0027
+#: Rim variants: ramp widths (m). The renderer draws, for each frame, the one
+#: whose ramp is nearest (in ratio) to TARGET_RAMP_PX on the image, keeping the
+#: ramp 2-5 px wide from ~0.3 m to ~2 m for f = 600 px (the switch is at 0.8 m).
+RAMP_WIDTHS = (RAMP_WIDTH / 2.5, RAMP_WIDTH, 2.5 * RAMP_WIDTH)
+#: Preferred ramp width on the image (px): the geometric mean of 2 and 5.
+TARGET_RAMP_PX = float(np.sqrt(10.0))
+#: Where unused rim variants wait during a render, relative to the eye (m):
+#: beyond any far plane, so they are clipped without being rasterised.
+PARK_OFFSET = np.array([0.0, 0.0, 1.0e4])
 #: Texels across the ramp texture (nearest-texel lookup: 1/255 steps in t).
 TEXELS = 256
 
@@ -187,58 +204,39 @@ def ring_mesh(geometry: RingGeometry, sides: int = POLYGON_SIDES):
 
 @dataclass(frozen=True)
 class Ball:
-    """A ball body: PyBullet client id, body id, radius (m) and its rim geometry."""
+    """A ball: PyBullet client id, body id, radius (m) and its rim variants.
+
+    ``body`` is the first variant's body; it holds the ball's position.
+    ``variants`` lists ``(body, RingGeometry)`` for every ramp width of
+    :data:`RAMP_WIDTHS` (the others are parked out of sight between renders
+    by the renderer).
+    """
 
     client: int
     body: int
     radius: float = BALL_RADIUS
-    geometry: RingGeometry | None = None
-
-    @property
-    def hole_radius(self) -> float:
-        """Radius (m, impostor plane) of the region the renderer fills as ball."""
-        return (self.geometry or RingGeometry(self.radius)).hole_radius
+    variants: tuple[tuple[int, RingGeometry], ...] = ()
 
     def position(self) -> np.ndarray:
-        """The body's current position (m, world frame), shape (3,)."""
+        """The ball's centre (m, world frame), shape (3,)."""
         return np.array(pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)[0])
 
     def move(self, position: np.ndarray) -> None:
         """Put the ball's centre at ``position`` (m, world frame)."""
         move_ball(self.client, self.body, position)
 
+    def variant_for(self, px_per_m: float) -> tuple[int, RingGeometry]:
+        """The rim variant whose ramp is nearest :data:`TARGET_RAMP_PX` at ``px_per_m``.
 
-def create_ball(
-    client: int,
-    radius: float = BALL_RADIUS,
-    position: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0),
-    sides: int = POLYGON_SIDES,
-) -> Ball:
-    """Create the ball (textured camera-facing ring, no collision, mass 0) in ``client``.
+        ``px_per_m`` is the image scale at the ball (focal length / distance).
+        """
+        if not self.variants:
+            return self.body, RingGeometry(self.radius)
+        return min(self.variants,
+                   key=lambda v: abs(np.log(v[1].ramp_width * px_per_m / TARGET_RAMP_PX)))
 
-    Parameters
-    ----------
-    client : int
-        PyBullet physics client id.
-    radius : float
-        Ball radius (m); default the 38 mm ball. Must exceed ``RAMP_WIDTH``.
-    position : array-like, shape (3,)
-        Initial centre (m, world frame).
-    sides : int
-        Polygon sides (>= 16).
 
-    Returns
-    -------
-    Ball
-        Its ``body`` is the PyBullet body id. Render it with
-        :class:`sim.render.InHandCamera` (which faces it to the camera and fills
-        its inside); other cameras see a flat ring.
-    """
-    geometry = RingGeometry(float(radius))
-    if not (np.isfinite(radius) and geometry.inner > 0):
-        raise ValueError(f"ball radius must be a number of metres > {RAMP_WIDTH}, got {radius}")
-    if sides < 16:
-        raise ValueError(f"the ball polygon needs at least 16 sides, got {sides}")
+def _create_rim(client: int, geometry: RingGeometry, position, sides: int, texture: int) -> int:
     vertices, uvs, tris = ring_mesh(geometry, sides)
     shape = pb.createVisualShape(
         pb.GEOM_MESH, vertices=vertices.tolist(), indices=tris.ravel().tolist(), uvs=uvs.tolist(),
@@ -248,8 +246,45 @@ def create_ball(
         baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=shape,
         basePosition=[float(x) for x in np.asarray(position, float)], physicsClientId=client,
     )
-    pb.changeVisualShape(body, -1, textureUniqueId=ramp_texture(client), physicsClientId=client)
-    return Ball(client, body, float(radius), geometry)
+    pb.changeVisualShape(body, -1, textureUniqueId=texture, physicsClientId=client)
+    return body
+
+
+def create_ball(
+    client: int,
+    radius: float = BALL_RADIUS,
+    position: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0),
+    sides: int = POLYGON_SIDES,
+) -> Ball:
+    """Create the ball (textured camera-facing rims, no collision, mass 0) in ``client``.
+
+    Parameters
+    ----------
+    client : int
+        PyBullet physics client id.
+    radius : float
+        Ball radius (m); default the 38 mm ball. Must exceed the widest ramp
+        of :data:`RAMP_WIDTHS` (6.75 mm).
+    position : array-like, shape (3,)
+        Initial centre (m, world frame).
+    sides : int
+        Polygon sides (>= 16).
+
+    Returns
+    -------
+    Ball
+        Its ``body`` is the PyBullet body id holding the ball's position.
+        Render it with :class:`sim.render.InHandCamera` (which faces a rim to
+        the camera and fills its inside); other cameras see flat rings.
+    """
+    if not (np.isfinite(radius) and radius > max(RAMP_WIDTHS)):
+        raise ValueError(f"ball radius must be a number of metres > {max(RAMP_WIDTHS)}, got {radius}")
+    geometries = [RingGeometry(float(radius), w) for w in RAMP_WIDTHS]
+    if sides < 16:
+        raise ValueError(f"the ball polygon needs at least 16 sides, got {sides}")
+    texture = ramp_texture(client)
+    variants = tuple((_create_rim(client, g, position, sides, texture), g) for g in geometries)
+    return Ball(client, variants[0][0], float(radius), variants)
 
 
 def move_ball(client: int, body: int, position: np.ndarray) -> None:
@@ -290,9 +325,29 @@ def impostor_pose(center: np.ndarray, radius: float, eye: np.ndarray) -> tuple[n
     return position, q / np.linalg.norm(q)
 
 
-def face_camera(ball: Ball, center: np.ndarray, eye: np.ndarray) -> None:
-    """Pose the impostor of ``ball`` (true centre ``center``) for a camera at ``eye``."""
+def face_camera(ball: Ball, center: np.ndarray, eye: np.ndarray, focal_px: float) -> RingGeometry:
+    """Pose the rim of ``ball`` (true centre ``center``) for a camera at ``eye``.
+
+    The variant suited to the image scale ``focal_px / distance`` faces the eye;
+    the others are parked far beyond the renderer's far plane. Returns the
+    geometry of the variant drawn.
+    """
     position, quaternion = impostor_pose(center, ball.radius, eye)
+    distance = float(np.linalg.norm(np.asarray(center, float) - np.asarray(eye, float)))
+    body, geometry = ball.variant_for(focal_px / distance)
+    for other, _ in ball.variants:
+        if other != body:
+            pb.resetBasePositionAndOrientation(
+                other, (np.asarray(eye, float) + PARK_OFFSET).tolist(), [0, 0, 0, 1],
+                physicsClientId=ball.client,
+            )
     pb.resetBasePositionAndOrientation(
-        ball.body, position.tolist(), quaternion.tolist(), physicsClientId=ball.client
+        body, position.tolist(), quaternion.tolist(), physicsClientId=ball.client
     )
+    return geometry
+
+
+def restore(ball: Ball, center: np.ndarray) -> None:
+    """Put every rim variant of ``ball`` back on its centre, unrotated."""
+    for body, _ in ball.variants or ((ball.body, None),):
+        move_ball(ball.client, body, center)

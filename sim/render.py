@@ -36,10 +36,10 @@ threshold or edge detector inwards). The renderer draws the ball's rim black
 to white on its white clear colour; step 4 maps white -> ``background``
 (dark, default 60) and black -> ``ball_level`` (bright, default 200): a bright
 ball on a plain dark backdrop, like a white ball against black cloth.
-The edge is blurred by the rim ramp, a smootherstep 2 px wide at 0.8 m and
-5.3 px at 0.3 m (sigma = w / sqrt(28): 0.4–1.0 px), like a slightly defocused
-lens; it conserves the silhouette's area, and its mid-grey contour lies
-3.5e-4 R inside the true edge (the curvature shift of any blurred edge).
+The edge is blurred by the rim ramp, a smootherstep 2–5 px wide at any depth
+from ~0.13 to ~2 m (sigma = w / sqrt(28): 0.4–0.95 px), like a slightly
+defocused lens; it conserves the silhouette's area, and its mid-grey contour
+lies <= 4e-4 R inside the true edge (the curvature shift of a blurred edge).
 There is no floor (a floor filling the view costs 50–100 ms a frame). Any
 other body in the render client would appear with inverted brightness; keep
 the render client for what the camera should see (by default the camera owns
@@ -48,9 +48,9 @@ client *whether in view or not*, so a robot's meshes would slow every frame).
 
 Output: ``uint8`` grey, shape ``(window.height, window.width)``.
 
-Limits: accuracy is specified for depths 0.3–0.8 m (measured 1.0e-4 radius,
-0.003 px centre); closer it improves, at 1.0–1.2 m the thinner ramp (1.6 px)
-gives up to 1e-3. A ball not entirely in front of the camera (centre less
+Limits: accuracy is specified for depths 0.3–0.8 m (measured <= 1.1e-4
+radius, <= 0.005 px centre); at 0.15–0.3 m it is better, at 1–2 m (a ball
+6–14 px in radius) up to 5e-4. A ball not entirely in front of the camera (centre less
 than R in front) is drawn as its rim only (no fill; no elliptic image).
 
 Pixel convention: ``(0, 0)`` is the centre of the top-left pixel. The tiny
@@ -67,7 +67,7 @@ import pybullet as pb
 
 from delta.camera import BALL_RADIUS, Camera, sphere_silhouette_pixels
 from delta.interfaces import Window
-from sim.ball import Ball, create_ball, face_camera, move_ball
+from sim.ball import Ball, RingGeometry, create_ball, face_camera, restore
 from sim.errors import SimError
 
 #: Sub-samples per axis of the distortion resampling box (see resampling_kernel).
@@ -386,16 +386,16 @@ class InHandCamera:
         view = view_matrix(pose)
         centres = [ball.position() for ball in self.balls]
         try:
-            for ball, c in zip(self.balls, centres, strict=True):
-                face_camera(ball, c, pose.t_world_cam)
+            drawn = [face_camera(ball, c, pose.t_world_cam, self.camera.fx)
+                     for ball, c in zip(self.balls, centres, strict=True)]
             ideal = self._render_ideal(view, U0, V0, Wr, Hr)
-            for ball, c in zip(self.balls, centres, strict=True):
-                self._fill_hole(ideal, U0, V0, pose, c, ball)
+            for ball, c, geometry in zip(self.balls, centres, drawn, strict=True):
+                self._fill_hole(ideal, U0, V0, pose, c, ball.radius, geometry)
         except ValueError as exc:  # camera inside a ball
             raise RenderError(str(exc)) from None
         finally:
             for ball, c in zip(self.balls, centres, strict=True):
-                move_ball(ball.client, ball.body, c)
+                restore(ball, c)
         # Only sensor pixels whose footprint touches a drawn ideal pixel can be
         # non-zero: resample just their bounding box (most of a frame is backdrop).
         out = np.zeros((window.height, window.width), dtype=np.float32)
@@ -428,7 +428,7 @@ class InHandCamera:
 
     def _fill_hole(
         self, ideal: np.ndarray, U0: int, V0: int, pose: CameraPose, center_world: np.ndarray,
-        ball: Ball,
+        R: float, geometry: RingGeometry,
     ) -> None:
         """Set coverage 1 inside the image of the ball's undrawn centre (see :mod:`sim.ball`).
 
@@ -437,7 +437,6 @@ class InHandCamera:
         global ideal coordinates, so window and full frame agree exactly.
         """
         c_cam = pose.camera_from_world(center_world)
-        R = ball.radius
         if c_cam[2] <= R * 1.001:
             return  # not entirely in front: no elliptic image (documented limitation)
         cx, cy, cz = (float(v) for v in c_cam)
@@ -448,7 +447,7 @@ class InHandCamera:
         # conic Q = k I - c c^T, k = |c|^2 cos^2, cos^2 = D^2 / (D^2 + rho^2).
         # Scalar arithmetic: numpy's per-call overhead dominates at 3x3.
         D2 = d2 - R * R
-        k = d2 * D2 / (D2 + ball.hole_radius**2)
+        k = d2 * D2 / (D2 + geometry.hole_radius**2)
         a00, a01, a11 = k - cx * cx, -cx * cy, k - cy * cy
         b0, b1, f = -cx * cz, -cy * cz, k - cz * cz
         det = a00 * a11 - a01 * a01

@@ -9,6 +9,7 @@ from delta.camera import BALL_RADIUS, Camera
 from delta.interfaces import Window
 from sim.ball import (
     PROFILE_MOMENT,
+    RAMP_WIDTHS,
     RingGeometry,
     create_ball,
     impostor_pose,
@@ -69,6 +70,19 @@ def test_ring_geometry_area_matched():
     assert n / 2 * polygon_factor(n) ** 2 * np.sin(2 * np.pi / n) == pytest.approx(np.pi)
 
 
+def test_rim_variant_keeps_ramp_2_to_5_px(client):
+    # The renderer draws the variant whose ramp is 2-5 px on the image over
+    # 0.13-2 m (f = 600 px), switching between the three at ~0.32 m and ~0.8 m.
+    ball = create_ball(client)
+    assert len(ball.variants) == len(RAMP_WIDTHS) == 3
+    for d in np.geomspace(0.13, 2.0, 40):
+        _, geo = ball.variant_for(600.0 / d)
+        assert 2.0 <= geo.ramp_width * 600.0 / d <= 5.0
+    assert ball.variant_for(600.0 / 0.31)[1].ramp_width == RAMP_WIDTHS[0]
+    assert ball.variant_for(600.0 / 0.5)[1].ramp_width == RAMP_WIDTHS[1]
+    assert ball.variant_for(600.0 / 0.9)[1].ramp_width == RAMP_WIDTHS[2]
+
+
 def test_impostor_pose_is_tangent_cone():
     # The disc of radius R at sqrt(d^2 - R^2) from the eye subtends asin(R / d).
     rng = np.random.default_rng(3)
@@ -99,6 +113,15 @@ def test_silhouette_matches_true_sphere_over_fov_and_depth():
         # No systematic size bias (a 0.1 % bias would scale calibrated lengths).
         assert abs(out[mode]["ball_radius_error_mean_rel"]) < 5e-5
     assert out["n_poses"] == 44
+
+
+def test_silhouette_outside_the_specified_depths():
+    # Beyond the 0.3-0.8 m the rim variants keep the error small:
+    # measured 1.7e-5 at 0.15-0.2 m and 4.1e-4 at 1.0-1.2 m (a 10-14 px ball).
+    near = check_rendering(CAMERA, np.random.default_rng(1), n_random=0, depths=(0.15, 0.2))
+    far = check_rendering(CAMERA, np.random.default_rng(1), n_random=0, depths=(1.0, 1.2))
+    assert near["ball_radius_error_max_rel"] < 1e-4 and near["ball_centre_error_max_px"] < 0.02
+    assert far["ball_radius_error_max_rel"] < 6e-4 and far["ball_centre_error_max_px"] < 0.02
 
 
 def test_pixel_convention_undistorted_centre():
