@@ -98,6 +98,7 @@ def build_report(
                       "after": _misfit_stats(result.misfit_final)},
         "iterations": [{"iteration": it.iteration, "cost_m4": it.cost, "rms_misfit_mm": it.rms_misfit * 1e3,
                         "step_m": it.step} for it in result.iterations],
+        "chi2_per_dof": result.extra.get("chi2_per_dof"),
         "std_error_note": "std_error: measured per-pose vision/resolver spread propagated through the "
                           "residuals (sandwich J+ W J+T); std_error_residual: residual variance "
                           "s^2 (J^T J)^-1. Neither includes vision biases.",
@@ -153,8 +154,15 @@ def report_markdown(report: dict, nominal: DeltaParams, calibrated: DeltaParams,
               f"before (nominal): RMS {res['before']['rms_mm']:.4f} mm, "
               f"max {res['before']['max_abs_mm']:.4f} mm",
               f"after (calibrated): RMS {res['after']['rms_mm']:.5f} mm, "
-              f"max {res['after']['max_abs_mm']:.5f} mm",
-              ""]
+              f"max {res['after']['max_abs_mm']:.5f} mm", ""]
+    chi2 = report.get("chi2_per_dof")
+    if chi2 is not None:
+        verdict = ("the measured spread explains the residuals" if chi2 < 3 else
+                   "the residuals are far larger than the measured spread predicts: systematic errors "
+                   "(vision bias, or errors the model cannot express such as phi/H) dominate, so the "
+                   "residual-based standard errors are the realistic ones")
+        lines += [f"chi^2 per degree of freedom (residuals weighted by the propagated spread): "
+                  f"{chi2:.3g} — {verdict}.", ""]
     if "max_abs_error" in report:
         m = report["max_abs_error"]
         lines += ["## Errors against the as-built truth", "",

@@ -162,7 +162,7 @@ def initial_guess(data: CalibrationData, nominal: DeltaParams, free=PAPER_FREE_F
 def _noise_blocks(params: DeltaParams, P0: np.ndarray, data: CalibrationData, Pi: np.ndarray) -> np.ndarray:
     """Covariance of (Gamma_1k, Gamma_2k, Gamma_3k) for each pose (m^4), shape (k, 3, 3)."""
     dG_dPi, dG_dq = model.measurement_jacobians(params, P0, data.q, Pi)
-    W = np.einsum("kia,kab,kjb->kij", dG_dPi, data.increment_covariances(), dG_dPi)
+    W = dG_dPi @ data.increment_covariances() @ dG_dPi.transpose(0, 2, 1)
     q_var = data.q_std**2 / data.n_images[:, None]
     W[:, [0, 1, 2], [0, 1, 2]] += dG_dq**2 * q_var
     return W
@@ -172,7 +172,7 @@ def _covariances(J: np.ndarray, W: np.ndarray, phi: np.ndarray, n: int) -> tuple
     k = W.shape[0]
     Jp = np.linalg.pinv(J)  # (n, 3k), rows leg-major
     M = Jp.reshape(n, 3, k)  # M[:, i, k] multiplies Gamma_ik
-    cov = np.einsum("aik,kij,bjk->ab", M, W, M)
+    cov = sum((M[:, i, :] * W[:, i, j]) @ M[:, j, :].T for i in range(3) for j in range(3))
     dof = max(3 * k - n, 1)
     s2 = float(phi @ phi) / dof
     cov_res = s2 * (Jp @ Jp.T)
@@ -238,15 +238,15 @@ def solve(
             ) from exc
 
     def fun(U: np.ndarray) -> np.ndarray:
-        p, P0 = unpack(U)
+        p, P0 = model.unpack_raw(U, nominal, free)
         return model.residuals(p, P0, q, Pi)
 
     def jac(U: np.ndarray) -> np.ndarray:
-        p, P0 = unpack(U)
+        p, P0 = model.unpack_raw(U, nominal, free)
         return model.jacobian(p, P0, q, Pi, free)
 
     def record(it: int, U: np.ndarray, phi: np.ndarray, step: float) -> Iteration:
-        p, _ = unpack(U)
+        p, _ = unpack(U)  # validates: a step out of the valid robots is divergence
         misfit = phi.reshape(3, -1) / (2 * p.b[:, None])
         return Iteration(it, 0.5 * float(phi @ phi), float(np.sqrt(np.mean(misfit**2))), step)
 
@@ -264,6 +264,7 @@ def solve(
     J = jac(U)
     W = _noise_blocks(params, P0, data, Pi)
     cov, cov_res = _covariances(J, W, phi, n)
+    chi2 = _chi2_per_dof(phi, W, n)
     # The reference pose's own vision error moves P0 (only P0) by R dc_ref.
     ref_cov = data.increment_covariances()[data.reference]
     cov[-3:, -3:] += ref_cov
@@ -274,7 +275,27 @@ def solve(
         covariance_residual=cov_res, solver=solver, converged=converged, message=message,
         iterations=log, misfit_initial=model.length_misfit(nominal_params, nominal_P0, q, Pi),
         misfit_final=model.length_misfit(params, P0, q, Pi), solve_time=elapsed, free=free,
+        extra={"chi2_per_dof": chi2},
     )
+
+
+def _chi2_per_dof(phi: np.ndarray, W: np.ndarray, n: int) -> float | None:
+    """Residuals weighted by their predicted covariance, per degree of freedom.
+
+    ~1 when the measured spread explains the residuals; much larger when
+    something the spread does not see (vision bias, an error the model cannot
+    express) dominates — then trust the residual-based standard errors.
+    None when the data carry no spread (e.g. noise-free synthetic data).
+    """
+    k = W.shape[0]
+    r = phi.reshape(3, k).T  # (k, 3)
+    scale = np.einsum("kii->k", W)
+    if np.any(scale <= 0) or not np.all(np.isfinite(scale)):
+        return None
+    # A relative ridge of 1e-10 keeps a (numerically) rank-deficient block solvable.
+    Wr = W + 1e-10 * scale[:, None, None] * np.eye(3)
+    total = float(np.sum(r * np.linalg.solve(Wr, r[..., None])[..., 0]))
+    return total / max(3 * k - n, 1)
 
 
 def _gauss_newton(fun, jac, U0, scale, max_iterations, xtol, ftol, log, record):
@@ -326,6 +347,7 @@ def _scipy(fun, jac, U0, scale, solver, data, Pi, max_iterations, xtol, ftol, lo
     def logged_fun(U):
         try:
             phi = fun(U)
+            unpack(U)
         except CalibrationDivergedError:
             # A trial step outside the valid robots: make it look very bad so the
             # trust region shrinks instead of aborting the solve.

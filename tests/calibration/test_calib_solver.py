@@ -58,6 +58,10 @@ def test_noisy_recovery_within_reported_uncertainty(seed):
     # The residual-variance estimate agrees within a factor 2 when the model is right.
     ratio = res.std_errors_residual / res.std_errors
     assert np.all((ratio > 0.5) & (ratio < 2.0)), ratio
+    # ... and the spread-weighted residuals are O(1) per degree of freedom. Not exactly
+    # 1: the fit is unweighted (eq. 8) while the noise is not isotropic (depth 5x
+    # worse), so OLS residuals weighted by W^-1 exceed the dof; seeds 21-24 give 1.0-2.8.
+    assert 0.7 < res.extra["chi2_per_dof"] < 4
 
 
 def test_same_data_same_numbers():
@@ -83,6 +87,7 @@ def test_phi_and_H_off_converges_and_reports_larger_residuals():
     # well above the noise-only fit's, and the residual-based std errors say so.
     assert rms > 2 * rms_clean, (rms, rms_clean)
     assert np.median(res.std_errors_residual / res.std_errors) > 2
+    assert res.extra["chi2_per_dof"] > 10 > clean.extra["chi2_per_dof"]
 
 
 def test_too_few_poses_are_refused():
@@ -133,6 +138,6 @@ def test_solve_is_fast():
         t = time.process_time()
         solve(data, NOMINAL)
         times.append(time.process_time() - t)
-    # Issue target 50 ms; ~15 ms measured. CPU time (not wall) and the median of 5,
-    # so other processes on the shared cores do not make the test flaky.
+    # Issue target 50 ms; ~10 ms CPU measured (benchmarks/bench_calibration.py). CPU
+    # time, median of 5, so other processes on the shared cores do not make it flaky.
     assert np.median(times) < 0.05, times
