@@ -141,13 +141,15 @@ def report_markdown(report: dict, nominal: DeltaParams, calibrated: DeltaParams,
     lines += ["", "## Table 1 layout (mm, deg)", "", table1_text(cols, p0), "",
               "## Per parameter", "",
               "| parameter | nominal | calibrated | std err (spread) | std err (residual) |"
-              + (" as-built | error | error / std err |" if truth is not None else ""),
-              "|---|---:|---:|---:|---:|" + ("---:|---:|---:|" if truth is not None else "")]
+              + (" as-built | error | error / std err (spread) | error / std err (residual) |"
+                 if truth is not None else ""),
+              "|---|---:|---:|---:|---:|" + ("---:|---:|---:|---:|" if truth is not None else "")]
     for r in report["parameters"]:
         line = (f"| {r['name']} [{r['unit']}] | {_fmt(r['nominal'])} | {_fmt(r['calibrated'])} | "
                 f"{_fmt(r['std_error'], 5)} | {_fmt(r['std_error_residual'], 5)} |")
         if truth is not None:
-            line += f" {_fmt(r['truth'])} | {_fmt(r['error'], 5)} | {_fmt(r['error_over_std'], 2)} |"
+            line += (f" {_fmt(r['truth'])} | {_fmt(r['error'], 5)} | {_fmt(r['error_over_std'], 2)} | "
+                     f"{_fmt(r['error_over_std_residual'], 2)} |")
         lines.append(line)
     res = report["residuals"]
     lines += ["", "## Residuals (forearm-length misfit Gamma/(2b))", "",
