@@ -51,10 +51,16 @@ SECOND_BLOB_FRACTION = 0.05
 #: Smallest apparent ball radius (px) the sub-pixel edge finder is built for.
 MIN_RADIUS_PX = 4.0
 #: Half-length (px) of each edge profile either side of the initial ellipse.
-PROFILE_HALF_LENGTH = 4.0
-#: Half-width (samples) of the window the edge "ink" is integrated over: 2 px,
-#: wider than the edge's blur (pixel box 0.5 px + bilinear tent 1 px).
-EDGE_WINDOW_SAMPLES = 8
+PROFILE_HALF_LENGTH = 5.0
+#: Largest half-width (samples) of the window the edge "ink" is integrated
+#: over, and the one the spread is measured in: 3 px, enough for spreads up to
+#: sigma ~1 px (the PyBullet renderer's far-ball rim ramp measures 1.3 px^2;
+#: ink and variance converge from +-3 px on).
+EDGE_WINDOW_SAMPLES = 12
+#: The window actually used spans +-this many spreads (sigma, measured)...
+EDGE_WINDOW_SIGMAS = 3.5
+#: ...but at least +-2 px (8 samples), as for a sharp, area-sampled edge.
+EDGE_WINDOW_MIN_SAMPLES = 8
 #: Variance (px^2) of the blur between the scene and the sampled profiles of
 #: an ideal area-sampling sensor: pixel area (box, 1/12) plus bilinear
 #: interpolation (tent, 1/6). The default measures it from the image instead.
@@ -343,25 +349,33 @@ def scan_edges(
     pos = nrm > 0.5
     n = pos.shape[1]
     k = n - 1 - np.argmax(pos[:, ::-1], axis=1)  # outermost sample above the half level
-    wdw = EDGE_WINDOW_SAMPLES
-    good &= (k >= wdw) & (k < n - 1 - wdw) & (span > 0.5 * contrast)
+    wmax = EDGE_WINDOW_SAMPLES
+    good &= (k >= wmax) & (k < n - 1 - wmax) & (span > 0.5 * contrast)
     rows = np.flatnonzero(good)
-    lo_idx = k[rows] - wdw
+    base = rows * n + k[rows]  # flat index of each crossing
+    flat = nrm.ravel()
     # The edge is where a sharp step would put the same "ink": the integral of
     # the normalised profile over a window around the crossing (trapezoid
     # rule). Unlike the half-level crossing it has no error that depends on
     # the edge's sub-pixel phase (up to 0.09 px for box-sampled pixels).
-    seg = nrm.ravel()[(rows * n + lo_idx)[:, None] + _WINDOW_OFFSETS[None, :]]
+    # First over the widest window, to measure the edge's spread...
+    seg = flat[(base - wmax)[:, None] + _WINDOW_OFFSETS[None, :]]
     ink = PROFILE_STEP * (seg.sum(axis=1) - 0.5 * (seg[:, 0] + seg[:, -1]))
+    if blur_variance is None:
+        blur_variance = _profile_variance(seg, ink)
+    # ...then over +-EDGE_WINDOW_SIGMAS spreads: wide enough to hold all the
+    # ink, no wider (every extra sample adds noise).
+    wdw = int(min(max(math.ceil(EDGE_WINDOW_SIGMAS * math.sqrt(blur_variance) / PROFILE_STEP),
+                      EDGE_WINDOW_MIN_SAMPLES), wmax))
+    if wdw < wmax:
+        seg = flat[(base - wdw)[:, None] + _WINDOW_OFFSETS[None, : 2 * wdw + 2]]
+        ink = PROFILE_STEP * (seg.sum(axis=1) - 0.5 * (seg[:, 0] + seg[:, -1]))
+    r_ink = s[rows, 0] + (k[rows] - wdw) * PROFILE_STEP + ink
     # Blur moves a curved edge inwards by var / (2 rho), rho the radius of
     # curvature (of the initial ellipse, at the ray's point): put it back.
     rr = r_exp[rows]
     a2, b2 = semi_a * semi_a, semi_b * semi_b
     rho = (rr * rr * (a2 * su[rows] ** 2 / b2 + b2 * cu[rows] ** 2 / a2)) ** 1.5 / (semi_a * semi_b)
-    r_lo = s[rows, 0] + lo_idx * PROFILE_STEP  # radius of each window's first sample
-    r_ink = r_lo + ink
-    if blur_variance is None:
-        blur_variance = _profile_variance(seg, r_ink - r_lo)
     r_edge = r_ink + blur_variance / (2 * rho)
     pts = np.empty((len(rows), 2))
     pts[:, 0] = r_edge * ct[rows] + (ecx + x0 + offset[0])
