@@ -68,7 +68,9 @@ class StaticSceneRenderer:
         self.camera = camera
         self.balls: list = []
         self._cache: tuple | None = None
-        self.counts = {"rendered": 0, "reused": 0, "blank": 0}
+        self.counts = {"rendered": 0, "reused": 0, "blank": 0, "passthrough": 0}
+        # The shortcuts need the renderer's two halves; without them, just delegate.
+        self._split = hasattr(self.inner, "render_coverage") and hasattr(self.inner, "sensor")
 
     def add_ball(self, radius, position):
         ball = self.inner.add_ball(radius, position)
@@ -94,6 +96,9 @@ class StaticSceneRenderer:
         R = np.asarray(R_world_cam, float)
         t = np.asarray(t_world_cam, float)
         window = Window.full(self.camera) if window is None else window
+        if not self._split:
+            self.counts["passthrough"] += 1
+            return self.inner.render(R, t, window, rng)
         balls = tuple(tuple(np.asarray(b.position(), float).tolist()) for b, _ in self.balls)
         key = (window, balls)
         cache = self._cache
@@ -270,6 +275,6 @@ def capture_in_sim(
             "held_fraction": float(sum(i["held_steps"] for i in infos))
             / max(1, sum(i["steps"] for i in infos)),
             "render_counts": {k: int(sum(i["render_counts"].get(k, 0) for i in infos))
-                              for k in ("rendered", "reused", "blank")},
+                              for k in ("rendered", "reused", "blank", "passthrough")},
             "true_mount_offset": infos[0]["true_mount_offset"]}
     return data, info
