@@ -1,0 +1,289 @@
+"""``robotenis reproduce``: calibrate the simulated robot, then reproduce Table 2.
+
+The main job. Steps, each reported with a progress bar on stderr:
+
+1. check the inputs (trajectories, output directory) before any long work;
+2. calibrate the as-built robot on the simulator the paper's way
+   (:mod:`evaluation.calibrate_sim`), giving the *calibrated* parameter set;
+3. track every trajectory with the nominal, calibrated and as-built (oracle)
+   parameter sets — the same seed, gains and filter for all three — in a
+   process pool (one worker per core, single-threaded BLAS in each);
+4. pool the TIP sums into Table 2 and write ``table2.md``, ``table2.json``,
+   ``trials.json``, the calibration report, PNG figures and a Rerun recording.
+
+Results are written into a staging directory first and moved into ``--out``
+only when everything succeeded, so a failed run never leaves files that look
+like results.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import shutil
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from delta.camera import CAMERA_PERIOD, Camera
+from delta.errors import RobotenisError
+from delta.params import DeltaParams
+from evaluation.commands.common import load_params, write_json
+from evaluation.experiment import TrialResult, resolve_trajectory, run_trial
+from evaluation.table2 import LABELS, TipCell, table2_json, table2_markdown
+
+
+class ReproduceError(RobotenisError):
+    """A ``reproduce`` run that cannot start or finish (bad options, unwritable output)."""
+
+
+#: The standard trajectories of the reproduction (speeds < 1 m/s, as in the paper).
+STANDARD_TRAJECTORIES = ("line", "circle", "figure-eight", "smooth-random", "ping-pong")
+
+
+@dataclass(frozen=True)
+class ReproduceConfig:
+    """Everything a run depends on; the defaults reproduce the paper's settings.
+
+    ``poses`` / ``images``: calibration poses and images averaged per pose (paper:
+    300 x 500). ``duration``: simulated seconds per tracking trial. ``seed``
+    seeds the calibration and, offset per trajectory, the trials.
+    """
+
+    trajectories: tuple[str, ...] = STANDARD_TRAJECTORIES
+    poses: int = 300
+    images: int = 500
+    solver: str = "gn"
+    duration: float = 20.0
+    seed: int = 0
+    workers: int = 0  # 0: one per core
+    showcase: str | None = None  # trajectory whose world goes into the recording (default: first)
+
+    @classmethod
+    def quick(cls, **overrides) -> ReproduceConfig:
+        """A preset that runs in well under a minute: fewer poses, images, seconds."""
+        base = cls(poses=60, images=30, duration=6.0, trajectories=("line", "circle", "figure-eight"))
+        return replace(base, **overrides)
+
+    def __post_init__(self) -> None:
+        if self.poses < 10:
+            raise ReproduceError(f"--poses {self.poses} is too few: the calibration needs at least 10")
+        if self.images < 1:
+            raise ReproduceError(f"--images must be >= 1, got {self.images}")
+        if not self.duration > 2.0:
+            raise ReproduceError(f"--duration must exceed the 2 s settling time, got {self.duration}")
+        if not self.trajectories:
+            raise ReproduceError("at least one trajectory is needed")
+        if len(set(self.trajectories)) != len(self.trajectories):
+            raise ReproduceError(f"trajectories repeat: {list(self.trajectories)}")
+
+
+@dataclass(frozen=True)
+class _TrialJob:
+    robot: DeltaParams
+    params: DeltaParams
+    label: str
+    trajectory: str
+    seed: int
+    duration: float
+    keep_images_every: int
+
+
+def _run_job(job: _TrialJob) -> tuple[str, str, TrialResult]:
+    result = run_trial(job.robot, job.params, job.trajectory, seed=job.seed, duration=job.duration,
+                       keep_images_every=job.keep_images_every, params_label=job.label)
+    return job.trajectory, job.label, result
+
+
+def _worker_init() -> None:
+    # Set before numpy is imported in the (spawned) worker: threaded BLAS on 2
+    # shared cores made a pool 2x slower than serial (DESIGN.md).
+    os.environ["OMP_NUM_THREADS"] = "1"
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+
+def run_trials(jobs: Sequence[_TrialJob], workers: int,
+               on_done: Callable[[str, str], None] | None = None) -> dict[str, dict[str, TrialResult]]:
+    """Run trial jobs (in a pool when ``workers > 1``); results keyed [trajectory][label].
+
+    Every trial is deterministic by itself, so the pool's scheduling order does
+    not change any number.
+    """
+    results: dict[str, dict[str, TrialResult]] = {}
+
+    def collect(item: tuple[str, str, TrialResult]) -> None:
+        name, label, result = item
+        results.setdefault(name, {})[label] = result
+        if on_done:
+            on_done(name, label)
+
+    if workers <= 1 or len(jobs) == 1:
+        for job in jobs:
+            collect(_run_job(job))
+    else:
+        env = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+        _worker_init()  # spawned workers inherit the environment at start
+        try:
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as pool:
+                for item in pool.map(_run_job, jobs):
+                    collect(item)
+        finally:
+            for k, v in env.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+    # Keep the caller's trajectory and label order.
+    order = list(dict.fromkeys(j.trajectory for j in jobs))
+    return {name: {label: results[name][label] for label in LABELS if label in results[name]}
+            for name in order}
+
+
+def tip_cell(result: TrialResult) -> TipCell:
+    """The TIP sums of one trial, over the samples its metrics use (see :mod:`evaluation.tip`)."""
+    keep = result.t >= result.settle_time
+
+    def sums(e: np.ndarray, v: np.ndarray) -> tuple[float, float]:
+        ok = np.all(np.isfinite(e), axis=1) & np.all(np.isfinite(v), axis=1)
+        return (float(np.sum(np.linalg.norm(e[ok], axis=1))),
+                float(np.sum(np.linalg.norm(v[ok], axis=1))) * CAMERA_PERIOD)
+
+    return TipCell(*sums(result.error_vis[keep], result.ball_est_vel[keep]),
+                   *sums(result.error_true[keep], result.ball_true_vel[keep]))
+
+
+class Staging:
+    """A temporary directory inside ``out`` whose files are moved into ``out`` on success."""
+
+    def __init__(self, out: Path) -> None:
+        self.out = out
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            self.path = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
+        except OSError as exc:
+            raise ReproduceError(f"output directory {str(out)!r} is not writable: {exc.strerror}") from exc
+
+    def commit(self) -> list[Path]:
+        moved = []
+        for item in sorted(self.path.iterdir()):
+            target = self.out / item.name
+            if target.is_dir():
+                shutil.rmtree(target)
+            item.replace(target)
+            moved.append(target)
+        self.path.rmdir()
+        return moved
+
+    def discard(self) -> None:
+        shutil.rmtree(self.path, ignore_errors=True)
+
+
+def elapsed(t0: float) -> str:
+    return f"{time.perf_counter() - t0:.1f} s"
+
+
+UNITS = ("TIP = sum|e| / sum|v| T (eq. 23): e in mm, v in mm per visual sample (T = 1/120 s); "
+         "dimensionless, an effective lag in samples. 'true' uses the simulator's true error and "
+         "ball velocity.")
+
+
+def reproduce(config: ReproduceConfig, *, robot_spec: str, out: Path,
+              viewer: argparse.Namespace | None = None, progress: bool = True) -> dict:
+    """Run the whole reproduction; returns the Table 2 JSON (also written to ``out``)."""
+    t0 = time.perf_counter()
+    robot = load_params(robot_spec)
+    nominal = DeltaParams.nominal()
+    # Fail fast on bad trajectories (unknown name, bad CSV) before minutes of work.
+    for k, name in enumerate(config.trajectories):
+        resolve_trajectory(name, seed=config.seed + k)
+    staging = Staging(Path(out))
+    try:
+        calibrated = _calibrate(config, robot_spec, staging.path / "calibration", progress)
+        _log(progress, f"calibration done ({elapsed(t0)})")
+        sets = {"nominal": nominal, "calibrated": calibrated, "as_built": robot}
+        showcase = config.showcase or config.trajectories[0]
+        jobs = [
+            _TrialJob(robot, params, label, name, config.seed + k, config.duration,
+                      keep_images_every=12 if name == showcase else 0)
+            for k, name in enumerate(config.trajectories) for label, params in sets.items()
+        ]
+        results = _track(jobs, config.workers, progress)
+        _log(progress, f"tracking done ({elapsed(t0)})")
+        cells = {name: {label: tip_cell(r) for label, r in row.items()} for name, row in results.items()}
+        table = table2_json(cells, units=UNITS)
+        table["settings"] = {**asdict(config), "robot": robot_spec}
+        table["stable"] = {name: {label: bool(r.stable) for label, r in row.items()}
+                           for name, row in results.items()}
+        table["wall_time_s"] = time.perf_counter() - t0
+        _write_outputs(staging.path, table, cells, results, robot, showcase, viewer)
+        staging.commit()
+    except BaseException:
+        staging.discard()
+        raise
+    print(table2_markdown(cells))
+    print(f"\nresults in {out}/ (table2.md, table2.json, trials.json, calibration/, *.png, "
+          f"reproduce.rrd) — {elapsed(t0)}")
+    return table
+
+
+def _log(progress: bool, message: str) -> None:
+    if progress:
+        print(f"reproduce: {message}", file=sys.stderr)
+
+
+def _calibrate(config: ReproduceConfig, robot_spec: str, out: Path, progress: bool) -> DeltaParams:
+    """Run ``robotenis calibrate`` on the simulator into ``out``; the calibrated parameter set."""
+    from evaluation.cli import build_parser
+
+    argv = ["calibrate", "--robot", robot_spec, "--poses", str(config.poses), "--images",
+            str(config.images), "--seed", str(config.seed), "--solver", config.solver,
+            "--out", str(out)]
+    if config.workers:
+        argv += ["--workers", str(config.workers)]
+    if not progress:
+        argv.append("--quiet")
+    args = build_parser().parse_args(argv)
+    args.func(args)
+    return DeltaParams.from_json(out / "calibrated.json")
+
+
+def _track(jobs: Sequence[_TrialJob], workers: int, progress: bool) -> dict[str, dict[str, TrialResult]]:
+    workers = workers or os.cpu_count() or 1
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), unit="trial", desc="tracking", file=sys.stderr)
+    try:
+        return run_trials(jobs, workers, on_done=(lambda *_: bar.update()) if bar else None)
+    finally:
+        if bar:
+            bar.close()
+
+
+def _write_outputs(out: Path, table: dict, cells, results, robot: DeltaParams, showcase: str,
+                   viewer: argparse.Namespace | None) -> None:
+    from evaluation.figures import plot_errors, plot_tip
+    from evaluation.recording import log_trials, open_recording
+    from sim.world import WorldConfig
+
+    write_json(out / "table2.json", table)
+    (out / "table2.md").write_text("# Table 2 — TIP, nominal vs calibrated vs as-built\n\n"
+                                   + table2_markdown(cells) + "\n\n" + UNITS + "\n")
+    write_json(out / "trials.json", {name: {label: r.metrics() for label, r in row.items()}
+                                     for name, row in results.items()})
+    plot_errors(results, out / "tracking_error.png")
+    plot_tip(cells, out / "tip.png")
+    rec = open_recording(viewer or argparse.Namespace(), out / "reproduce.rrd", recording_id="reproduce")
+    if rec is not None:
+        log_trials(rec, results[showcase], robot=robot, camera=Camera.default(),
+                   mount=WorldConfig().true_mount)
+        rec.disconnect()
