@@ -123,8 +123,17 @@ def _holding_world_class():
         """A :class:`sim.world.World` that skips the physics while the robot holds still."""
 
         held_steps = 0
+        #: True once the robot was found at rest under the current command; the
+        #: physics is then frozen, so it stays at rest until the next command.
+        _resting = False
+
+        def command(self, q_ref, qd_ref) -> None:
+            self._resting = False
+            super().command(q_ref, qd_ref)
 
         def _at_rest(self) -> bool:
+            if self._resting:
+                return True
             try:
                 qd = self._cmd_qd
                 ref = self._theta_ref
@@ -133,8 +142,9 @@ def _holding_world_class():
                 return False
             if any(v != 0.0 for v in qd) or any(abs(r - w) > 1e-12 for r, w in zip(ref, want, strict=True)):
                 return False
-            return (float(np.max(np.abs(self.mechanism.theta_dot()))) < REST_TOL
-                    and float(np.linalg.norm(self.mechanism.platform_velocity())) < REST_TOL)
+            self._resting = (float(np.max(np.abs(self.mechanism.theta_dot()))) < REST_TOL
+                             and float(np.linalg.norm(self.mechanism.platform_velocity())) < REST_TOL)
+            return self._resting
 
         def advance(self, n_steps: int) -> None:
             if n_steps > 0 and self._at_rest():
