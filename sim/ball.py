@@ -58,6 +58,7 @@ The body has no collision shape and mass 0 (kinematic): it is moved with
 
 from __future__ import annotations
 
+import math
 import os
 import struct
 import tempfile
@@ -233,7 +234,7 @@ class Ball:
         if not self.variants:
             return self.body, RingGeometry(self.radius)
         return min(self.variants,
-                   key=lambda v: abs(np.log(v[1].ramp_width * px_per_m / TARGET_RAMP_PX)))
+                   key=lambda v: abs(math.log(v[1].ramp_width * px_per_m / TARGET_RAMP_PX)))
 
 
 def _create_rim(client: int, geometry: RingGeometry, position, sides: int, texture: int) -> int:
@@ -295,14 +296,17 @@ def move_ball(client: int, body: int, position: np.ndarray) -> None:
     pb.resetBasePositionAndOrientation(body, p.tolist(), [0, 0, 0, 1], physicsClientId=client)
 
 
-def impostor_pose(center: np.ndarray, radius: float, eye: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def impostor_pose(center, radius: float, eye) -> tuple[list[float], list[float]]:
     """Where the impostor must be for an eye at ``eye`` (all m, world frame).
+
+    Scalar arithmetic: this runs every frame and numpy's per-call overhead
+    would dominate for 3-vectors.
 
     Returns
     -------
-    position : ndarray, shape (3,)
+    position : list of 3 floats
         Ring centre: on the centre–eye axis, ``sqrt(d^2 - R^2)`` from the eye.
-    quaternion : ndarray, shape (4,)
+    quaternion : list of 4 floats
         PyBullet (x, y, z, w) quaternion turning the ring's normal (+z) to the eye.
 
     Raises
@@ -310,22 +314,23 @@ def impostor_pose(center: np.ndarray, radius: float, eye: np.ndarray) -> tuple[n
     ValueError
         If the eye is inside the ball (no silhouette exists).
     """
-    c = np.asarray(center, dtype=float)
-    axis = np.asarray(eye, dtype=float) - c
-    d = float(np.linalg.norm(axis))
+    cx, cy, cz = (float(v) for v in center)
+    ax, ay, az = float(eye[0]) - cx, float(eye[1]) - cy, float(eye[2]) - cz
+    d = math.sqrt(ax * ax + ay * ay + az * az)
     if d <= radius:
         raise ValueError(f"the camera is inside the ball (distance {d:.4g} m <= radius {radius} m)")
-    axis /= d
-    position = c + axis * (d - np.sqrt(d * d - radius * radius))
-    # Shortest rotation taking z = (0, 0, 1) to axis: q = (z x a, 1 + z.a), normalised.
-    w = 1.0 + axis[2]
+    ax, ay, az = ax / d, ay / d, az / d
+    shift = d - math.sqrt(d * d - radius * radius)
+    position = [cx + ax * shift, cy + ay * shift, cz + az * shift]
+    # Shortest rotation taking z = (0, 0, 1) to the axis: q = (z x a, 1 + z.a), normalised.
+    w = 1.0 + az
     if w < 1e-9:  # axis = -z: a half turn about x
-        return position, np.array([1.0, 0.0, 0.0, 0.0])
-    q = np.array([-axis[1], axis[0], 0.0, w])
-    return position, q / np.linalg.norm(q)
+        return position, [1.0, 0.0, 0.0, 0.0]
+    n = math.sqrt(ay * ay + ax * ax + w * w)
+    return position, [-ay / n, ax / n, 0.0, w / n]
 
 
-def face_camera(ball: Ball, center: np.ndarray, eye: np.ndarray, focal_px: float) -> RingGeometry:
+def face_camera(ball: Ball, center, eye, focal_px: float) -> RingGeometry:
     """Pose the rim of ``ball`` (true centre ``center``) for a camera at ``eye``.
 
     The variant suited to the image scale ``focal_px / distance`` faces the eye;
@@ -333,21 +338,19 @@ def face_camera(ball: Ball, center: np.ndarray, eye: np.ndarray, focal_px: float
     geometry of the variant drawn.
     """
     position, quaternion = impostor_pose(center, ball.radius, eye)
-    distance = float(np.linalg.norm(np.asarray(center, float) - np.asarray(eye, float)))
+    distance = math.dist([float(v) for v in center], [float(v) for v in eye])
     body, geometry = ball.variant_for(focal_px / distance)
+    park = [float(eye[0]) + PARK_OFFSET[0], float(eye[1]) + PARK_OFFSET[1],
+            float(eye[2]) + PARK_OFFSET[2]]
     for other, _ in ball.variants:
         if other != body:
-            pb.resetBasePositionAndOrientation(
-                other, (np.asarray(eye, float) + PARK_OFFSET).tolist(), [0, 0, 0, 1],
-                physicsClientId=ball.client,
-            )
-    pb.resetBasePositionAndOrientation(
-        body, position.tolist(), quaternion.tolist(), physicsClientId=ball.client
-    )
+            pb.resetBasePositionAndOrientation(other, park, [0, 0, 0, 1], physicsClientId=ball.client)
+    pb.resetBasePositionAndOrientation(body, position, quaternion, physicsClientId=ball.client)
     return geometry
 
 
-def restore(ball: Ball, center: np.ndarray) -> None:
+def restore(ball: Ball, center) -> None:
     """Put every rim variant of ``ball`` back on its centre, unrotated."""
+    p = [float(v) for v in center]
     for body, _ in ball.variants or ((ball.body, None),):
-        move_ball(ball.client, body, center)
+        pb.resetBasePositionAndOrientation(body, p, [0, 0, 0, 1], physicsClientId=ball.client)

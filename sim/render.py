@@ -60,14 +60,16 @@ renderer puts pixel centres at ``(i + TINY_PIXEL_OFFSET)`` in its viewport
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pybullet as pb
+from scipy.special import ndtri
 
 from delta.camera import BALL_RADIUS, Camera, sphere_silhouette_pixels
 from delta.interfaces import Window
-from sim.ball import Ball, RingGeometry, create_ball, face_camera, restore
+from sim.ball import Ball, RingGeometry, create_ball, face_camera, polygon_factor, restore
 from sim.errors import SimError
 
 #: Sub-samples per axis of the distortion resampling box (see resampling_kernel).
@@ -75,6 +77,8 @@ RESAMPLE_SUBSAMPLES = 3
 #: Default grey levels (the same as :mod:`sim.exact_render`).
 BACKGROUND_LEVEL = 60.0
 BALL_LEVEL = 200.0
+#: Levels of the read-noise quantile table (16-bit draws).
+_NOISE_LEVELS = 65536
 #: Default read noise (grey levels, 1 sigma).
 NOISE_SIGMA = 2.5
 #: Where the tiny renderer samples pixel i along each axis, in viewport pixels
@@ -270,12 +274,21 @@ class InHandCamera:
         if key not in _KERNELS:
             _KERNELS[key] = resampling_kernel(camera, int(resample_subsamples))
         self._iu, self._iv, self._weights = _KERNELS[key]
+        # Noise tables (see _sensor) and the body census behind _only_balls.
+        self._bg32 = np.float32(self.background)
+        p = (np.arange(_NOISE_LEVELS) + 0.5) / _NOISE_LEVELS
+        self._noise = (self.noise_sigma * ndtri(p)).astype(np.float32)
+        self._levels = np.clip(np.array([self.background]) + 0.5, 0, 255).astype(np.uint8)
+        self._noisy_backdrop = np.clip((self._bg32 + self._noise) + np.float32(0.5), 0, 255).astype(np.uint8)
+        self._bodies_seen = -1
+        self._others_visible = True
 
     # ------------------------------------------------------------ scene
     def add_ball(self, radius: float = BALL_RADIUS, position=(0.0, 0.0, 0.0)) -> Ball:
         """Create a ball in the render client and track it (anti-aliasing, impostor)."""
         ball = create_ball(self.client, radius=radius, position=position)
         self.balls.append(ball)
+        self._bodies_seen = -1
         return ball
 
     def track_ball(self, ball: Ball) -> None:
@@ -283,6 +296,7 @@ class InHandCamera:
         if ball.client != self.client:
             raise RenderError(f"ball lives in client {ball.client}, the camera renders client {self.client}")
         self.balls.append(ball)
+        self._bodies_seen = -1
 
     def close(self) -> None:
         """Disconnect the render client if the camera owns it."""
@@ -359,24 +373,65 @@ class InHandCamera:
         RenderError
             Bad pose, or the camera inside a ball.
         """
-        coverage = self.render_coverage(CameraPose(R_world_cam, t_world_cam), window)
-        return self.sensor(coverage, rng)
-
-    def sensor(self, coverage: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-        """Coverage (0 background .. 1 ball) -> uint8 grey levels with read noise."""
-        img = (self.ball_level - self.background) * coverage.astype(np.float32) + self.background
-        if rng is not None and self.noise_sigma > 0:
-            img += self.noise_sigma * rng.standard_normal(img.shape, dtype=np.float32)
-        # Round half up (floor(x + 0.5)) and clip, as an ADC would.
-        return np.clip(img + 0.5, 0, 255).astype(np.uint8)
+        window = Window.full(self.camera) if window is None else window
+        sub, coverage = self._coverage(CameraPose(R_world_cam, t_world_cam), window)
+        return self._sensor((window.height, window.width), sub, coverage, rng)
 
     def render_coverage(self, pose: CameraPose, window: Window | None = None) -> np.ndarray:
-        """Noiseless distorted "darkness" image: 1 where the ball covers a pixel, 0 on the backdrop.
+        """Noiseless distorted coverage: 1 where the ball covers a pixel, 0 on the backdrop.
 
         Float32, shape (window.height, window.width). See the module docstring.
         """
-        cam = self.camera
-        window = Window.full(cam) if window is None else window
+        window = Window.full(self.camera) if window is None else window
+        sub, coverage = self._coverage(pose, window)
+        out = np.zeros((window.height, window.width), dtype=np.float32)
+        if sub is not None:
+            out[sub] = coverage
+        return out
+
+    def sensor(self, coverage: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        """Coverage (0 backdrop .. 1 ball), any shape -> uint8 grey levels with read noise."""
+        coverage = np.asarray(coverage, dtype=np.float32)
+        full = tuple(slice(0, n) for n in coverage.shape)
+        return self._sensor(coverage.shape, full, coverage, rng)
+
+    def _sensor(self, shape, sub, coverage, rng: np.random.Generator | None) -> np.ndarray:
+        """Grey levels: backdrop everywhere, ``coverage`` mapped into ``sub``; noise; uint8.
+
+        Read noise comes from one uniform 16-bit draw per pixel looked up in a
+        table of Gaussian quantiles (65536 levels, tails cut at 4.3 sigma):
+        5x cheaper than normal variates, and the backdrop's noisy grey levels
+        are themselves a table lookup. Rounding is half up, as an ADC's.
+        """
+        gain = np.float32(self.ball_level - self.background)
+        if rng is None or self.noise_sigma == 0:
+            out = np.full(shape, self._levels[0], dtype=np.uint8)
+            if sub is not None:
+                out[sub] = np.clip((gain * coverage + self._bg32) + np.float32(0.5), 0, 255)
+            return out
+        draw = rng.integers(0, _NOISE_LEVELS, size=shape, dtype=np.uint16)
+        out = self._noisy_backdrop.take(draw)
+        if sub is not None:
+            noise = self._noise.take(draw[sub])
+            out[sub] = np.clip(((gain * coverage + self._bg32) + noise) + np.float32(0.5), 0, 255)
+        return out
+
+    def _only_balls(self) -> bool:
+        """True if the render client shows nothing but the tracked balls (cached)."""
+        n = pb.getNumBodies(physicsClientId=self.client)
+        if n != self._bodies_seen:
+            mine = {body for ball in self.balls for body, _ in ball.variants} | {
+                ball.body for ball in self.balls}
+            others = [pb.getBodyUniqueId(i, physicsClientId=self.client) for i in range(n)]
+            self._others_visible = any(
+                pb.getVisualShapeData(b, physicsClientId=self.client)
+                for b in others if b not in mine
+            )
+            self._bodies_seen = n
+        return not self._others_visible
+
+    def _coverage(self, pose: CameraPose, window: Window):
+        """(sub-window slices, coverage there) of ``window``; (None, None) if all backdrop."""
         self.check_window(window)
         rows = slice(window.v0, window.v0 + window.height)
         cols = slice(window.u0, window.u0 + window.width)
@@ -388,6 +443,11 @@ class InHandCamera:
         try:
             drawn = [face_camera(ball, c, pose.t_world_cam, self.camera.fx)
                      for ball, c in zip(self.balls, centres, strict=True)]
+            boxes = [self._ball_box(pose, c, ball.radius, g)
+                     for ball, c, g in zip(self.balls, centres, drawn, strict=True)]
+            if self._only_balls() and all(b is not None for b in boxes):
+                return self._coverage_of_boxes(view, pose, window, (U0, V0, Wr, Hr), boxes,
+                                               centres, drawn)
             ideal = self._render_ideal(view, U0, V0, Wr, Hr)
             for ball, c, geometry in zip(self.balls, centres, drawn, strict=True):
                 self._fill_hole(ideal, U0, V0, pose, c, ball.radius, geometry)
@@ -397,20 +457,111 @@ class InHandCamera:
             for ball, c in zip(self.balls, centres, strict=True):
                 restore(ball, c)
         # Only sensor pixels whose footprint touches a drawn ideal pixel can be
-        # non-zero: resample just their bounding box (most of a frame is backdrop).
-        out = np.zeros((window.height, window.width), dtype=np.float32)
+        # non-zero: resample just their bounding box.
         drawn_rows = np.flatnonzero(ideal.any(axis=1))
         if drawn_rows.size == 0:
-            return out
+            return None, None
         drawn_cols = np.flatnonzero(ideal.any(axis=0))
         hit = ((iu <= U0 + drawn_cols[-1]) & (iu + 2 >= U0 + drawn_cols[0])
                & (iv <= V0 + drawn_rows[-1]) & (iv + 2 >= V0 + drawn_rows[0]))
         hr, hc = np.flatnonzero(hit.any(axis=1)), np.flatnonzero(hit.any(axis=0))
+        if hr.size == 0:
+            return None, None
         sub = (slice(hr[0], hr[-1] + 1), slice(hc[0], hc[-1] + 1))
         taps = (iv[sub] - V0) * Wr + (iu[sub] - U0)
         weights = self._weights[:, rows, cols][:, sub[0], sub[1]]
-        out[sub] = _resample(ideal.ravel(), Wr, taps, weights)
-        return out
+        return sub, _resample(ideal.ravel(), Wr, taps, weights)
+
+    def _coverage_of_boxes(self, view, pose: CameraPose, window: Window, region, boxes,
+                           centres, drawn):
+        """:meth:`_coverage` when the client holds only the balls: render their boxes alone.
+
+        The tiny renderer pays per pixel and most of a frame is backdrop, so
+        only the union box of the balls' rims (clipped to the window's ideal
+        region) is rendered, padded with backdrop. Sensor pixels whose
+        footprint misses the box are exactly backdrop.
+        """
+        U0, V0, Wr, Hr = region
+        u0 = max(U0, min(b[0] for b in boxes))
+        u1 = min(U0 + Wr - 1, max(b[1] for b in boxes))
+        v0 = max(V0, min(b[2] for b in boxes))
+        v1 = min(V0 + Hr - 1, max(b[3] for b in boxes))
+        if u0 > u1 or v0 > v1:
+            return None, None
+        # 3 px of backdrop around the box: footprints of the hit pixels stay inside,
+        # and those of the non-hit pixels in the hits' bounding rectangle are
+        # clamped onto the padding (all zeros) below.
+        pad = 3
+        ideal = np.zeros((v1 - v0 + 1 + 2 * pad, u1 - u0 + 1 + 2 * pad), dtype=np.float32)
+        ideal[pad:-pad, pad:-pad] = self._render_ideal(view, u0, v0, u1 - u0 + 1, v1 - v0 + 1)
+        A0, B0 = u0 - pad, v0 - pad  # global ideal coordinates of ideal[0, 0]
+        for ball, c, geometry in zip(self.balls, centres, drawn, strict=True):
+            self._fill_hole(ideal, A0, B0, pose, c, ball.radius, geometry)
+        sub = self._sensor_rect(window, u0, u1, v0, v1)
+        if sub is None:
+            return None, None
+        rows = slice(window.v0 + sub[0].start, window.v0 + sub[0].stop)
+        cols = slice(window.u0 + sub[1].start, window.u0 + sub[1].stop)
+        h, w = ideal.shape
+        iv = np.clip(self._iv[rows, cols] - B0, 0, h - 3)
+        iu = np.clip(self._iu[rows, cols] - A0, 0, w - 3)
+        return sub, _resample(ideal.ravel(), w, iv * w + iu, self._weights[:, rows, cols])
+
+    def _sensor_rect(self, window: Window, u0: int, u1: int, v0: int, v1: int):
+        """Window slices of the sensor pixels whose 3x3 footprint meets ideal box [u0, u1] x [v0, v1].
+
+        A candidate rectangle comes from distorting the outline of the box of
+        footprint origins (corners and edge midpoints: the distortion bends an
+        edge this short by < 1 px; 3 px of margin), then the exact test runs
+        inside it; if the hits reach the candidate's edge the whole window is
+        tested instead, so the result is exact either way.
+        """
+        lo_u, lo_v, hi_u, hi_v = u0 - 2.0, v0 - 2.0, float(u1), float(v1)
+        mid_u, mid_v = (lo_u + hi_u) / 2, (lo_v + hi_v) / 2
+        pts = [self._distort(u, v) for u, v in (
+            (lo_u, lo_v), (mid_u, lo_v), (hi_u, lo_v), (hi_u, mid_v),
+            (hi_u, hi_v), (mid_u, hi_v), (lo_u, hi_v), (lo_u, mid_v))]
+        margin = 3
+        c0 = max(window.u0, math.floor(min(p[0] for p in pts)) - margin)
+        c1 = min(window.u0 + window.width - 1, math.ceil(max(p[0] for p in pts)) + margin)
+        r0 = max(window.v0, math.floor(min(p[1] for p in pts)) - margin)
+        r1 = min(window.v0 + window.height - 1, math.ceil(max(p[1] for p in pts)) + margin)
+        sub, touches = self._hits(window, u0, u1, v0, v1, c0, c1, r0, r1)
+        if sub is None or touches:  # the candidate was too small: test the whole window
+            sub, _ = self._hits(window, u0, u1, v0, v1, window.u0, window.u0 + window.width - 1,
+                                window.v0, window.v0 + window.height - 1)
+        return sub
+
+    def _distort(self, u: float, v: float) -> tuple[float, float]:
+        """Ideal pixel -> distorted pixel for one point, in scalar arithmetic (Brown model)."""
+        cam = self.camera
+        x, y = (u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy
+        r2 = x * x + y * y
+        radial = 1 + r2 * (cam.k1 + r2 * (cam.k2 + r2 * cam.k3))
+        xd = x * radial + 2 * cam.p1 * x * y + cam.p2 * (r2 + 2 * x * x)
+        yd = y * radial + cam.p1 * (r2 + 2 * y * y) + 2 * cam.p2 * x * y
+        return cam.fx * xd + cam.cx, cam.fy * yd + cam.cy
+
+    def _hits(self, window: Window, u0: int, u1: int, v0: int, v1: int,
+              c0: int, c1: int, r0: int, r1: int):
+        """Exact footprint test inside sensor rectangle [c0, c1] x [r0, r1].
+
+        Returns the window slices of the hits' bounding rectangle (or None) and
+        whether the hits reach an edge of the rectangle inside the window.
+        """
+        if c0 > c1 or r0 > r1:
+            return None, True
+        iu = self._iu[r0:r1 + 1, c0:c1 + 1]
+        iv = self._iv[r0:r1 + 1, c0:c1 + 1]
+        hit = (iu <= u1) & (iu + 2 >= u0) & (iv <= v1) & (iv + 2 >= v0)
+        hr, hc = np.flatnonzero(hit.any(axis=1)), np.flatnonzero(hit.any(axis=0))
+        if hr.size == 0:
+            return None, True
+        touches = bool((hr[0] == 0 and r0 > window.v0) or (hc[0] == 0 and c0 > window.u0)
+                       or (hr[-1] == r1 - r0 and r1 < window.v0 + window.height - 1)
+                       or (hc[-1] == c1 - c0 and c1 < window.u0 + window.width - 1))
+        return (slice(r0 - window.v0 + hr[0], r0 - window.v0 + hr[-1] + 1),
+                slice(c0 - window.u0 + hc[0], c0 - window.u0 + hc[-1] + 1)), touches
 
     def _render_ideal(self, view: list[float], u0: int, v0: int, w: int, h: int, s: int = 1) -> np.ndarray:
         """Coverage (float32, (h, w)) of ideal pixels u0.., v0.. rendered at s x and box-averaged."""
@@ -426,6 +577,58 @@ class InHandCamera:
             dark = dark.reshape(h, s, w, s).mean(axis=(1, 3))
         return dark
 
+    def _cone_image(self, c_cam: np.ndarray, R: float, rho: float):
+        """The image of a circle of radius ``rho`` on the ball's impostor plane.
+
+        The ring sits D = sqrt(d^2 - R^2) from the eye; a circle of radius rho
+        on it subtends a cone of half-angle atan(rho / D): inside,
+        (x.c)^2 > |x|^2 |c|^2 cos^2. In normalised image coordinates
+        x = (X, Y, 1) that is q(X, Y) < 0 for the conic Q = k I - c c^T,
+        k = |c|^2 cos^2, cos^2 = D^2 / (D^2 + rho^2). Scalar arithmetic:
+        numpy's per-call overhead dominates at 3x3.
+
+        Returns
+        -------
+        tuple or None
+            Conic coefficients (a00, a01, a11, b0, b1, f) and the ideal-pixel
+            bounding box (u_min, u_max, v_min, v_max) as floats; None if the
+            ball is not entirely in front of the camera.
+        """
+        cx, cy, cz = (float(v) for v in c_cam)
+        if cz <= R * 1.001:
+            return None
+        d2 = cx * cx + cy * cy + cz * cz
+        D2 = d2 - R * R
+        k = d2 * D2 / (D2 + rho * rho)
+        a00, a01, a11 = k - cx * cx, -cx * cy, k - cy * cy
+        b0, b1, f = -cx * cz, -cy * cz, k - cz * cz
+        det = a00 * a11 - a01 * a01
+        if det <= 0:
+            return None
+        # Ellipse centre, value of q there, and half-extents along X and Y.
+        X0 = -(a11 * b0 - a01 * b1) / det
+        Y0 = -(a00 * b1 - a01 * b0) / det
+        f0 = f + b0 * X0 + b1 * Y0
+        if f0 >= 0:
+            return None
+        hx, hy = np.sqrt(-f0 * a11 / det), np.sqrt(-f0 * a00 / det)
+        cam = self.camera
+        box = (cam.fx * (X0 - hx) + cam.cx, cam.fx * (X0 + hx) + cam.cx,
+               cam.fy * (Y0 - hy) + cam.cy, cam.fy * (Y0 + hy) + cam.cy)
+        return (a00, a01, a11, b0, b1, f), box
+
+    def _ball_box(self, pose: CameraPose, center_world: np.ndarray, R: float,
+                  geometry: RingGeometry):
+        """Integer ideal-pixel box (u0, u1, v0, v1, inclusive) holding the drawn rim; or None."""
+        image = self._cone_image(pose.camera_from_world(center_world), R,
+                                 polygon_factor() * geometry.outer)
+        if image is None:
+            return None
+        u_lo, u_hi, v_lo, v_hi = image[1]
+        # One pixel of margin for the rasteriser's sampling of the polygon edge.
+        return (int(np.floor(u_lo)) - 1, int(np.ceil(u_hi)) + 1,
+                int(np.floor(v_lo)) - 1, int(np.ceil(v_hi)) + 1)
+
     def _fill_hole(
         self, ideal: np.ndarray, U0: int, V0: int, pose: CameraPose, center_world: np.ndarray,
         R: float, geometry: RingGeometry,
@@ -436,38 +639,16 @@ class InHandCamera:
         anything drawn in front of the ball stays. Pixels are tested at their
         global ideal coordinates, so window and full frame agree exactly.
         """
-        c_cam = pose.camera_from_world(center_world)
-        if c_cam[2] <= R * 1.001:
+        image = self._cone_image(pose.camera_from_world(center_world), R, geometry.hole_radius)
+        if image is None:
             return  # not entirely in front: no elliptic image (documented limitation)
-        cx, cy, cz = (float(v) for v in c_cam)
-        d2 = cx * cx + cy * cy + cz * cz
-        # The ring sits D = sqrt(d^2 - R^2) from the eye and its hole (radius rho)
-        # subtends a cone of half-angle atan(rho / D): inside, (x.c)^2 > |x|^2 |c|^2 cos^2.
-        # In normalised image coordinates x = (X, Y, 1) that is q(X, Y) < 0 for the
-        # conic Q = k I - c c^T, k = |c|^2 cos^2, cos^2 = D^2 / (D^2 + rho^2).
-        # Scalar arithmetic: numpy's per-call overhead dominates at 3x3.
-        D2 = d2 - R * R
-        k = d2 * D2 / (D2 + geometry.hole_radius**2)
-        a00, a01, a11 = k - cx * cx, -cx * cy, k - cy * cy
-        b0, b1, f = -cx * cz, -cy * cz, k - cz * cz
-        det = a00 * a11 - a01 * a01
-        if det <= 0:
-            return
-        # Ellipse centre, value of q there, and half-extents along X and Y.
-        X0 = -(a11 * b0 - a01 * b1) / det
-        Y0 = -(a00 * b1 - a01 * b0) / det
-        f0 = f + b0 * X0 + b1 * Y0
-        if f0 >= 0:
-            return
-        hx, hy = np.sqrt(-f0 * a11 / det), np.sqrt(-f0 * a00 / det)
-        cam = self.camera
+        (a00, a01, a11, b0, b1, f), (u_lo, u_hi, v_lo, v_hi) = image
         h, w = ideal.shape
-        iu0 = max(U0, int(np.ceil(cam.fx * (X0 - hx) + cam.cx)))
-        iu1 = min(U0 + w - 1, int(np.floor(cam.fx * (X0 + hx) + cam.cx)))
-        iv0 = max(V0, int(np.ceil(cam.fy * (Y0 - hy) + cam.cy)))
-        iv1 = min(V0 + h - 1, int(np.floor(cam.fy * (Y0 + hy) + cam.cy)))
+        iu0, iu1 = max(U0, int(np.ceil(u_lo))), min(U0 + w - 1, int(np.floor(u_hi)))
+        iv0, iv1 = max(V0, int(np.ceil(v_lo))), min(V0 + h - 1, int(np.floor(v_hi)))
         if iu0 > iu1 or iv0 > iv1:
             return
+        cam = self.camera
         x = (np.arange(iu0, iu1 + 1, dtype=float) - cam.cx) / cam.fx
         y = (np.arange(iv0, iv1 + 1, dtype=float) - cam.cy) / cam.fy
         q = ((a11 * y + 2 * b1) * y + f)[:, None] + ((a00 * x + 2 * b0) * x)[None, :]
@@ -481,8 +662,8 @@ def _resample(flat: np.ndarray, width: int, taps: np.ndarray, weights: np.ndarra
 
     ``flat`` is the raveled ideal image, ``width`` columns wide; ``taps`` the
     flat index of each footprint's top-left pixel; ``weights`` (9, ...).
+    One gather of all nine taps: few, large numpy calls.
     """
-    out = flat[taps] * weights[0]
-    for k in range(1, 9):
-        out += flat[taps + ((k // 3) * width + k % 3)] * weights[k]
-    return out
+    offsets = np.array([0, 1, 2, width, width + 1, width + 2, 2 * width, 2 * width + 1,
+                        2 * width + 2]).reshape((9,) + (1,) * taps.ndim)
+    return np.einsum("k...,k...->...", flat[taps + offsets], weights)

@@ -88,7 +88,7 @@ def test_impostor_pose_is_tangent_cone():
     rng = np.random.default_rng(3)
     for _ in range(5):
         c, eye = rng.normal(size=3), rng.normal(size=3)
-        pos, q = impostor_pose(c, BALL_RADIUS, eye)
+        pos, q = map(np.array, impostor_pose(c, BALL_RADIUS, eye))
         d = np.linalg.norm(c - eye)
         D = np.linalg.norm(pos - eye)
         assert np.arctan(BALL_RADIUS / D) == pytest.approx(np.arcsin(BALL_RADIUS / d), rel=1e-12)
