@@ -96,11 +96,10 @@ def vision_measure(camera, radius: float = BALL_RADIUS, method: str = "exact") -
 
 
 def _vision_errors() -> tuple[type[BaseException], ...]:
-    try:
-        from controller.vision import VisionError
-    except ImportError:  # pragma: no cover - vision is part of the package
-        return (ValueError,)
-    return (VisionError, ValueError)
+    """What a measurement may raise for an unusable frame (anything else is a bug and propagates)."""
+    from controller.vision import VisionError
+
+    return (VisionError,)
 
 
 @dataclass

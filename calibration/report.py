@@ -112,6 +112,7 @@ def build_report(
         }
         report["max_abs_error"]["P0_mm"] = float(np.max(np.abs(err[-3:])) * 1e3)
         report["truth_params_si"] = truth.as_dict()
+        report["truth_P0_m"] = truth_U[-3:].tolist()
     for key, value in (("heldout", heldout), ("observability", observability), ("timings", timings),
                        ("settings", settings)):
         if value is not None:
@@ -130,6 +131,8 @@ def report_markdown(report: dict, nominal: DeltaParams, calibrated: DeltaParams,
     p0 = {"calibrated": np.asarray(report["P0_m"])}
     if truth is not None:
         cols["as-built"] = truth
+        if "truth_P0_m" in report:
+            p0["as-built"] = np.asarray(report["truth_P0_m"])
     lines = ["# Kinematic calibration report", "",
              f"Solver `{report['solver']}`: {report['message']}; "
              f"solve {report['solve_time_s'] * 1e3:.1f} ms.",
