@@ -222,4 +222,14 @@ def observability_text(rep: ObservabilityReport) -> str:
             worst = "rank deficient: not all identifiable"
         lines.append(f"| {key} | {st.rank}/{len(st.names)} | {st.condition_scaled:.3g} | "
                      f"{st.condition_equilibrated:.3g} | {worst} |")
+    lines += [
+        "",
+        "Reading: H_i cannot be told from h_i at all (only H_i - h_i enters eq. 4), so H stays "
+        "nominal and h absorbs the difference, as in the paper. phi_i is identifiable here "
+        "only because R_robot_cam is taken as exact: a common offset of the three phi_i is the "
+        "same as a rotation of the camera about z (the robot frame's x axis is defined by "
+        "phi_1 = 0), so any yaw error of the separately measured R_robot_cam would go straight "
+        "into phi. The paper's choice — fit (a, b, h, theta0, P0), keep phi and H nominal — "
+        "loses nothing the data can honestly give.",
+    ]
     return "\n".join(lines)
