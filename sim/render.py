@@ -10,6 +10,10 @@ How a frame is made
    frusta, so a window equals the same crop of a full frame (to one grey
    level at a handful of rim pixels: the rasteriser rounds texture
    coordinates differently under different frusta).
+   When the render client holds nothing visible but the tracked balls (the
+   world's client: the mechanism has no visual shapes), only the balls' boxes
+   are rendered — the tiny renderer pays ~30 ns per pixel plus ~0.4 us per
+   textured fragment, and most of a frame is backdrop.
 2. **Ball**: each ball is a camera-facing textured ring whose coverage ramp
    anti-aliases the silhouette (:mod:`sim.ball`); its undrawn inside is filled
    with coverage 1 over the image of the ring's hole (analytic conic, tested
@@ -26,7 +30,9 @@ How a frame is made
    of sensor pixels that can see a drawn ideal pixel is resampled.
 4. **Sensor**: grey level ``background + (ball - background) * coverage``,
    plus Gaussian read noise (``noise_sigma`` grey levels, from the
-   ``numpy.random.Generator`` passed in), rounded and clipped to uint8.
+   ``numpy.random.Generator`` passed in: one 16-bit draw per pixel looked up in
+   a 65536-level table of Gaussian quantiles, tails cut at 4.3 sigma), rounded
+   half up and clipped to uint8.
 
 Appearance and lighting
 -----------------------
