@@ -31,3 +31,22 @@ def test_full_set_loses_exactly_the_H_columns():
     assert "rank 18" in text and ("H1" in text or "h1" in text)
     d = rep.as_dict()
     assert d["rank"] == 18 and d["n_unknowns"] == 21
+
+
+def test_common_phi_offset_is_a_camera_yaw():
+    # Data whose R_robot_cam is off by a yaw eps: fitting phi too moves all three
+    # phi_i by eps and leaves the rest exact — so phi is only as good as R_robot_cam.
+    from calibration.data import CalibrationData
+    from calibration.solver import solve
+
+    truth = DeltaParams.table1()
+    good = synthetic_data(truth, pose_set(300, 1).q, DEFAULT_BALL)
+    eps = np.deg2rad(0.1)
+    Rz = np.array([[np.cos(eps), -np.sin(eps), 0], [np.sin(eps), np.cos(eps), 0], [0, 0, 1]])
+    yawed = CalibrationData(good.q, good.q_std, good.c, good.c_cov, good.n_images, Rz @ good.R_robot_cam)
+    free = ("a", "b", "h", "theta0", "phi")
+    res = solve(yawed, DeltaParams.nominal(), free=free)
+    # Noise-free and exactly expressible: recovered to rounding (1e-9 m / rad).
+    np.testing.assert_allclose(res.params.phi - truth.phi, eps, atol=1e-9)
+    for f in ("a", "b", "h", "theta0"):
+        np.testing.assert_allclose(getattr(res.params, f), getattr(truth, f), atol=1e-9)
