@@ -23,6 +23,7 @@ import numpy as np
 
 from calibration.capture import CaptureSettings
 from calibration.data import CalibrationData
+from calibration.errors import PoseSelectionError
 from calibration.observability import analyse, observability_text
 from calibration.poses import DEFAULT_BALL, select_poses
 from calibration.report import build_report, heldout_errors, report_markdown, write_outputs
@@ -72,6 +73,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="vision method for the ball (default: exact)")
     p.add_argument("--ball", nargs=3, type=finite_float, metavar=("X", "Y", "Z"), default=None,
                    help=f"where the ball hangs, robot frame, mm (default: {(DEFAULT_BALL * 1e3).tolist()})")
+    p.add_argument("--distance-range", nargs=2, type=finite_float, metavar=("LO", "HI"),
+                   default=(5.0, 10.0),
+                   help="keep poses LO-HI cm from the nearest singularity (default: 5 10, the paper's)")
     p.add_argument("--heldout", type=_positive, default=200,
                    help="held-out poses per group for the accuracy check (default: 200)")
     p.add_argument("--vision", choices=("image", "oracle"), default="image",
@@ -114,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
     settings = {"poses": data.n_poses, "images": int(np.median(data.n_images)), "seed": args.seed,
                 "solver": args.solver, "data": str(args.data) if args.data else None,
                 "ball_m": ball.tolist(), "method": args.method,
+                "distance_range_cm": list(args.distance_range),
                 "vision": args.vision if args.data is None else None}
     if info:
         settings["sim"] = {k: v for k, v in info.items() if k != "capture_wall_s"}
@@ -131,7 +136,11 @@ def _capture(args, nominal: DeltaParams, truth: DeltaParams, ball: np.ndarray):
 
     camera, mount = Camera.default(), CameraMount()
     rng = np.random.default_rng(np.random.SeedSequence([args.seed, 1]))
-    poses = select_poses(nominal, rng, args.poses, camera=camera, mount=mount, ball=ball)
+    lo, hi = args.distance_range
+    if not 0 <= lo < hi:
+        raise PoseSelectionError(f"--distance-range must satisfy 0 <= LO < HI (cm), got {lo} {hi}")
+    poses = select_poses(nominal, rng, args.poses, camera=camera, mount=mount, ball=ball,
+                         distance_range=(lo * 1e-2, hi * 1e-2))
     setup = SimSetup(truth=truth, ball=tuple(ball.tolist()), seed=args.seed,
                      static_render=not args.exact_sim, hold_physics=not args.exact_sim,
                      vision=args.vision)
