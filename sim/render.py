@@ -449,9 +449,13 @@ class InHandCamera:
         try:
             drawn = [face_camera(ball, c, pose.t_world_cam, self.camera.fx)
                      for ball, c in zip(self.balls, centres, strict=True)]
+            # Balls entirely behind the camera are invisible: no box needed.
             boxes = [self._ball_box(pose, c, ball.radius, g)
-                     for ball, c, g in zip(self.balls, centres, drawn, strict=True)]
+                     for ball, c, g in zip(self.balls, centres, drawn, strict=True)
+                     if pose.camera_from_world(c)[2] > -ball.radius]
             if self._only_balls() and all(b is not None for b in boxes):
+                if not boxes:
+                    return None, None
                 return self._coverage_of_boxes(view, pose, window, (U0, V0, Wr, Hr), boxes,
                                                centres, drawn)
             ideal = self._render_ideal(view, U0, V0, Wr, Hr)
