@@ -112,6 +112,11 @@ def build_report(
         }
         report["max_abs_error"]["P0_mm"] = float(np.max(np.abs(err[-3:])) * 1e3)
         report["truth_params_si"] = truth.as_dict()
+        dH = truth.H - result.params.H
+        if np.any(np.abs(dH) > 1e-12) and "h" in result.free:
+            # Only H - h is identifiable: with H fixed off the truth, the h that
+            # describes the same robot is h_true - (H_true - H_fixed).
+            report["h_equivalent_error_mm"] = ((result.params.h - (truth.h - dH)) * 1e3).tolist()
         report["truth_P0_m"] = truth_U[-3:].tolist()
     for key, value in (("heldout", heldout), ("observability", observability), ("timings", timings),
                        ("settings", settings)):
@@ -173,6 +178,11 @@ def report_markdown(report: dict, nominal: DeltaParams, calibrated: DeltaParams,
         lines += ["## Errors against the as-built truth", "",
                   ", ".join(f"max |Δ{k}| = {v:.4f} {'deg' if k == 'theta0' else 'mm'}"
                             for k, v in m.items() if k != "P0_mm") + f", max |ΔP0| = {m['P0_mm']:.4f} mm", ""]
+        if "h_equivalent_error_mm" in report:
+            lines += ["The as-built H differs from the fixed (nominal) H; since only H - h is identifiable, "
+                      "the h that describes the same robot is h_true - (H_true - H_nominal). Errors of h "
+                      "against it (mm): " + ", ".join(f"{v:.4f}" for v in report["h_equivalent_error_mm"]),
+                      ""]
     if "heldout" in report:
         lines += ["## Held-out position accuracy (FK vs the as-built robot)", ""]
         for group, h in report["heldout"].items():
