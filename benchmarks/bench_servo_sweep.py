@@ -16,6 +16,11 @@ circle) with the as-built oracle and the nominal parameters at the operating
 point — stability and steady error per trajectory; writes
 ``servo_long.json`` and ``servo_long.png`` (true tracking error over time).
 
+``--scale``: how the nominal set's handicap grows with the size of the
+kinematic errors: as-built robots ``nominal + s (table1 - nominal)`` for
+s = 1, 2, 5, 10, tracked with the oracle and with the nominal set; writes
+``servo_scale.json``.
+
 Run::
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_servo_sweep.py [--quick] [--jobs 2]
@@ -93,6 +98,29 @@ def _long_trial(job: tuple) -> dict:
     }
 
 
+SCALES = (1.0, 2.0, 5.0, 10.0)
+
+
+def _scale_trial(job: tuple) -> dict:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from delta import DeltaParams
+    from delta.kinematics import ik, jacobian
+    from evaluation.experiment import run_trial
+
+    scale, traj, duration, params_label = job
+    nominal, table1 = DeltaParams.nominal(), DeltaParams.table1()
+    robot = nominal.with_vector(nominal.to_vector() + scale * (table1.to_vector() - nominal.to_vector()))
+    q = ik(robot, np.array([0.0, 0.0, 0.89]))
+    D = jacobian(robot, q) @ np.linalg.inv(jacobian(nominal, q)) - np.eye(3)
+    params = robot if params_label == "as-built" else nominal
+    r = run_trial(robot, params, traj, seed=0, duration=duration)
+    return {"scale": scale, "trajectory": traj, "params": params_label,
+            "jacobian_mismatch": float(np.linalg.norm(D, 2)),
+            "error_true_rms_mm": r.error_true_rms_m * 1e3, "tip": r.tip, "tip_true": r.tip_true,
+            "lost_frames": r.lost_frames, "stable": r.stable}
+
+
 def _plot_long(rows: list[dict], path: Path) -> None:
     import matplotlib
 
@@ -156,8 +184,22 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     ap.add_argument("--duration", type=float, default=4.0, help="trial length (s, default 4)")
     ap.add_argument("--long", action="store_true", help="60 s trials per trajectory instead of sweeps")
+    ap.add_argument("--scale", action="store_true",
+                    help="nominal vs oracle for as-built robots with scaled Table-1 errors")
     args = ap.parse_args()
     RESULTS.mkdir(parents=True, exist_ok=True)
+    if args.scale:
+        jobs = [(sc, t, 5.0, p) for sc in SCALES for t in ("circle", "figure-eight")
+                for p in ("as-built", "nominal")]
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            rows = list(pool.map(_scale_trial, jobs))
+        (RESULTS / "servo_scale.json").write_text(json.dumps({"rows": rows}, indent=2) + "\n")
+        for r in rows:
+            print(f"scale {r['scale']:4g} |J_true J_nom^-1 - I| {r['jacobian_mismatch']:.4f} "
+                  f"{r['trajectory']:13s} {r['params']:8s} rms {r['error_true_rms_mm']:.3f} mm "
+                  f"TIP {r['tip']:.4f} (true {r['tip_true']:.4f}) lost {r['lost_frames']} "
+                  f"stable {r['stable']}")
+        return 0
     if args.long:
         duration = args.duration if args.duration != 4.0 else 60.0
         jobs = [(n, duration, p) for n in LONG_TRAJECTORIES for p in ("as-built", "nominal")]

@@ -54,7 +54,27 @@ MeasureFn = Callable[..., object]
 class TrackerSettings:
     """Everything the tracking controller is tuned with — identical for every parameter set.
 
-    Tuned once on the as-built oracle (``benchmarks/bench_servo_sweep.py``).
+    How the defaults were chosen (once, on the as-built oracle, then frozen;
+    ``benchmarks/bench_servo_sweep.py``, results in ``benchmarks/results/``):
+
+    * ``noise``: the vision's spread measured on simulator images (see
+      :class:`~controller.estimator.MeasurementNoise`);
+    * ``estimator_model = "ca"``: the plan needs the ball's velocity at the
+      actuation time, 2 periods ahead; a CV model holds the velocity of the
+      exposure and leaves a lag error (3.3 mm on the 0.63 m/s circle vs
+      0.47 mm with CA at the same gain);
+    * ``jerk_psd = 30``: true error RMS is flat between 10 and 30 and grows
+      above (0.38 -> 0.80 mm on the circle at 3000: the acceleration estimate
+      gets noisy and its extrapolation over the latency shakes the platform
+      along the optical axis); only the bouncing ping-pong ball prefers more;
+    * ``gain = 30`` /s: RMS error on circle / figure-eight falls from 1.45 /
+      0.81 mm at 5 /s to 0.38 / 0.31 mm at 30 /s, within 10 % of the minimum
+      (0.35 / 0.29 mm at 40-60 /s), and rises again at 90 /s (noise gain,
+      larger peaks); 30 keeps the peaks lower;
+    * ``latency_periods = 2``: a property of the system (capture, then one
+      period of processing, actuation at the next frame), not a tuning knob;
+      the sweep shows the error growing steadily from 0 to 6 periods
+      (circle 0.31 -> 1.30 mm RMS).
 
     Attributes
     ----------
@@ -161,6 +181,7 @@ class TrackStep:
     q_ref: np.ndarray  # joint reference sent this cycle (rad)
     qd_ref: np.ndarray  # joint rate sent this cycle (rad/s)
     nis: float
+    maneuver: bool  # the innovation passed the NIS gate: velocity re-learnt
     lost: bool  # no valid measurement this frame
     coasting: bool  # following the prediction only
     stopped: bool  # gave up coasting: decelerating / holding
@@ -310,6 +331,7 @@ class VisualTracker:
         c_meas = self._measure(frame)
         nis = math.nan
         used = False
+        maneuver = False
         if c_meas is not None:
             z = cam_k + self.R @ c_meas
             Rz = s.noise.covariance_robot(c_meas, self.R, self.focal, s.ball_radius)
@@ -325,6 +347,7 @@ class VisualTracker:
                     # is off: open up velocity/acceleration and re-learn them.
                     self.estimator.inflate(s.maneuver_velocity_std, s.maneuver_accel_std)
                     self.maneuvers += 1
+                    maneuver = True
                 self.estimator.update(z, Rz)
                 used = True
         elif self.estimator.initialized:
@@ -391,7 +414,7 @@ class VisualTracker:
             ball_cam_meas=c_meas if c_meas is not None else _NAN3,
             ball_pos=ball_pos, ball_vel=ball_vel, platform_model=P_model,
             feature_error=feature_error, error_vis=error_vis, v_cmd=v_cmd, v_feedforward=v_ff,
-            q_ref=q_ref, qd_ref=qd_ref, nis=nis, lost=lost, coasting=coasting,
+            q_ref=q_ref, qd_ref=qd_ref, nis=nis, maneuver=maneuver, lost=lost, coasting=coasting,
             stopped=self._stopped, saturated=saturated, at_limit=at_limit,
         )
 
