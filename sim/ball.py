@@ -63,7 +63,7 @@ import os
 import struct
 import tempfile
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pybullet as pb
@@ -207,16 +207,25 @@ def ring_mesh(geometry: RingGeometry, sides: int = POLYGON_SIDES):
 class Ball:
     """A ball: PyBullet client id, body id, radius (m) and its rim variants.
 
-    ``body`` is the first variant's body; it holds the ball's position.
-    ``variants`` lists ``(body, RingGeometry)`` for every ramp width of
-    :data:`RAMP_WIDTHS` (the others are parked out of sight between renders
-    by the renderer).
+    ``body`` holds the ball's position (the middle variant's body, made at
+    creation). The rims for the other ramp widths of ``geometries`` are made
+    the first time a render needs them (each body in the client costs the
+    tiny renderer ~25 us a frame, in view or not) and parked out of sight
+    while unused.
     """
 
     client: int
     body: int
     radius: float = BALL_RADIUS
-    variants: tuple[tuple[int, RingGeometry], ...] = ()
+    geometries: tuple[RingGeometry, ...] = ()
+    texture: int = -1
+    sides: int = POLYGON_SIDES
+    bodies: dict[int, int] = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def variants(self) -> tuple[tuple[int, RingGeometry], ...]:
+        """``(body, geometry)`` of the rims made so far."""
+        return tuple((body, self.geometries[i]) for i, body in sorted(self.bodies.items()))
 
     def position(self) -> np.ndarray:
         """The ball's centre (m, world frame), shape (3,)."""
@@ -227,14 +236,19 @@ class Ball:
         move_ball(self.client, self.body, position)
 
     def variant_for(self, px_per_m: float) -> tuple[int, RingGeometry]:
-        """The rim variant whose ramp is nearest :data:`TARGET_RAMP_PX` at ``px_per_m``.
+        """The rim (body, geometry) whose ramp is nearest :data:`TARGET_RAMP_PX` at ``px_per_m``.
 
         ``px_per_m`` is the image scale at the ball (focal length / distance).
+        Makes the rim's body if it does not exist yet.
         """
-        if not self.variants:
+        if not self.geometries:
             return self.body, RingGeometry(self.radius)
-        return min(self.variants,
-                   key=lambda v: abs(math.log(v[1].ramp_width * px_per_m / TARGET_RAMP_PX)))
+        i = min(range(len(self.geometries)), key=lambda k: abs(
+            math.log(self.geometries[k].ramp_width * px_per_m / TARGET_RAMP_PX)))
+        if i not in self.bodies:
+            self.bodies[i] = _create_rim(self.client, self.geometries[i], self.position(),
+                                         self.sides, self.texture)
+        return self.bodies[i], self.geometries[i]
 
 
 def _create_rim(client: int, geometry: RingGeometry, position, sides: int, texture: int) -> int:
@@ -284,8 +298,9 @@ def create_ball(
     if sides < 16:
         raise ValueError(f"the ball polygon needs at least 16 sides, got {sides}")
     texture = ramp_texture(client)
-    variants = tuple((_create_rim(client, g, position, sides, texture), g) for g in geometries)
-    return Ball(client, variants[0][0], float(radius), variants)
+    holder = RAMP_WIDTHS.index(RAMP_WIDTH)
+    body = _create_rim(client, geometries[holder], position, sides, texture)
+    return Ball(client, body, float(radius), tuple(geometries), texture, sides, {holder: body})
 
 
 def move_ball(client: int, body: int, position: np.ndarray) -> None:

@@ -74,13 +74,14 @@ def test_rim_variant_keeps_ramp_2_to_5_px(client):
     # The renderer draws the variant whose ramp is 2-5 px on the image over
     # 0.13-2 m (f = 600 px), switching between the three at ~0.32 m and ~0.8 m.
     ball = create_ball(client)
-    assert len(ball.variants) == len(RAMP_WIDTHS) == 3
+    assert len(ball.variants) == 1 and len(ball.geometries) == len(RAMP_WIDTHS) == 3
     for d in np.geomspace(0.13, 2.0, 40):
         _, geo = ball.variant_for(600.0 / d)
         assert 2.0 <= geo.ramp_width * 600.0 / d <= 5.0
     assert ball.variant_for(600.0 / 0.31)[1].ramp_width == RAMP_WIDTHS[0]
     assert ball.variant_for(600.0 / 0.5)[1].ramp_width == RAMP_WIDTHS[1]
     assert ball.variant_for(600.0 / 0.9)[1].ramp_width == RAMP_WIDTHS[2]
+    assert len(ball.variants) == 3  # made on first use
 
 
 def test_impostor_pose_is_tangent_cone():
