@@ -212,6 +212,7 @@ def capture(
     ball_radius: float = BALL_RADIUS,
     index_offset: int = 0,
     progress: Callable[[int], None] | None = None,
+    allow_empty: bool = False,
 ) -> CalibrationData:
     """Visit ``q_targets`` (rad, shape (n, 3), resolver coordinates) and measure the fixed ball.
 
@@ -228,6 +229,9 @@ def capture(
         Added to pose indices in the skip records (for captures split in parts).
     progress : callable, optional
         Called with 1 after each pose (e.g. ``tqdm.update``).
+    allow_empty : bool
+        Return data with no poses (only skip records) instead of raising, for
+        one part of a capture split over several worlds (see :func:`merge`).
 
     Returns
     -------
@@ -237,7 +241,7 @@ def capture(
     Raises
     ------
     BallNotVisibleError
-        If not a single pose could be measured.
+        If not a single pose could be measured (unless ``allow_empty``).
     """
     settings = settings or CaptureSettings()
     measure = measure or vision_measure(robot.camera, ball_radius, settings.method)
@@ -261,7 +265,7 @@ def capture(
         if progress is not None:
             progress(1)
     session.stats.wall_time = time.perf_counter() - t0
-    if not records:
+    if not records and not allow_empty:
         raise BallNotVisibleError(
             f"the ball could not be measured at any of the {len(q_targets)} poses "
             f"(first reason: {skipped[0].reason if skipped else 'none'}); check that it hangs "
@@ -271,8 +275,10 @@ def capture(
             "frames_rejected": [r["rejected"] for r in records],
             "stats": asdict(session.stats), "frame_period": robot.frame_period}
     return CalibrationData(
-        q=np.array([r["q"] for r in records]), q_std=np.array([r["q_std"] for r in records]),
-        c=np.array([r["c"] for r in records]), c_cov=np.array([r["c_cov"] for r in records]),
+        q=np.array([r["q"] for r in records]).reshape(-1, 3),
+        q_std=np.array([r["q_std"] for r in records]).reshape(-1, 3),
+        c=np.array([r["c"] for r in records]).reshape(-1, 3),
+        c_cov=np.array([r["c_cov"] for r in records]).reshape(-1, 3, 3),
         n_images=np.array([r["n"] for r in records], dtype=int), R_robot_cam=robot.mount.R_robot_cam,
         reference=0, skipped=tuple(skipped), meta=meta,
     )
@@ -287,6 +293,13 @@ def merge(parts: list[CalibrationData]) -> CalibrationData:
     """
     if not parts:
         raise ValueError("nothing to merge")
+    skipped = tuple(s for p in parts for s in p.skipped)
+    parts = [p for p in parts if p.n_poses > 0] or parts[:1]
+    if parts[0].n_poses == 0:
+        raise BallNotVisibleError(
+            f"the ball could not be measured at any pose ({len(skipped)} skipped; first reason: "
+            f"{skipped[0].reason if skipped else 'none'}); check that it hangs 0.3-0.8 m below the "
+            "camera within its field of view")
     R = parts[0].R_robot_cam
     for p in parts[1:]:
         if not np.allclose(p.R_robot_cam, R, atol=1e-12):
@@ -300,5 +313,5 @@ def merge(parts: list[CalibrationData]) -> CalibrationData:
         q=np.concatenate([p.q for p in parts]), q_std=np.concatenate([p.q_std for p in parts]),
         c=np.concatenate([p.c for p in parts]), c_cov=np.concatenate([p.c_cov for p in parts]),
         n_images=np.concatenate([p.n_images for p in parts]), R_robot_cam=R,
-        reference=parts[0].reference, skipped=tuple(s for p in parts for s in p.skipped), meta=meta,
+        reference=parts[0].reference, skipped=skipped, meta=meta,
     )

@@ -101,7 +101,7 @@ class CalibrationData:
             raise CalibrationDataError(f"R_robot_cam must be a rotation matrix, got {R.tolist()}")
         if np.any(conv["c"][:, 2] <= 0):
             raise CalibrationDataError("every ball position must be in front of the camera (z > 0)")
-        if not 0 <= int(self.reference) < max(k, 1):
+        if not 0 <= int(self.reference) < max(k, 1) or (k == 0 and self.reference != 0):
             raise CalibrationDataError(f"reference = {self.reference} is not a pose index in [0, {k})")
         for name, value in conv.items():
             value.setflags(write=False)

@@ -195,7 +195,8 @@ def _task(args) -> tuple[CalibrationData, dict]:
     world = make_world(setup, task_seed)
     try:
         measure = _oracle(world) if setup.vision == "oracle" else None
-        data = capture(world.robot, q_targets, settings, index_offset=offset, measure=measure)
+        data = capture(world.robot, q_targets, settings, index_offset=offset, measure=measure,
+                       allow_empty=True)
         renderer = getattr(world, "_renderer", None)
         info = {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0, "sim_s": world.t,
                 "held_steps": int(getattr(world, "held_steps", 0)),

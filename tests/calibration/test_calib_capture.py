@@ -66,3 +66,19 @@ def test_moves_are_smooth_and_merge_keeps_the_first_reference():
     merged = merge(parts)
     assert merged.n_poses == 12 and merged.reference == 0
     np.testing.assert_allclose(merged.increments()[6:], -(parts[1].c - parts[0].c[0]), atol=1e-15)
+
+
+def test_a_part_without_visible_poses_merges_into_skips():
+    truth = DeltaParams.table1()
+    q = pose_set(60, 2).q[:4]
+    good_robot = FakeRobot(truth)
+    good = capture(good_robot, q, CaptureSettings(n_images=3),
+                   measure=FakeMeasure(good_robot, np.random.default_rng(0)))
+    blind_robot = FakeRobot(truth, ball=[0.0, 0.0, 5.0])
+    blind = capture(blind_robot, q, CaptureSettings(n_images=3), index_offset=4, allow_empty=True,
+                    measure=FakeMeasure(blind_robot, np.random.default_rng(0)))
+    assert blind.n_poses == 0 and len(blind.skipped) == 4
+    merged = merge([blind, good])
+    assert merged.n_poses == 4 and [s.index for s in merged.skipped] == [4, 5, 6, 7]
+    with pytest.raises(BallNotVisibleError, match="could not be measured at any pose"):
+        merge([blind])
