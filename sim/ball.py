@@ -9,7 +9,8 @@ or not) and ~0.2 us per covered pixel (fragment). An icosphere fine enough for
 a 0.05 % silhouette (level 4, 5120 triangles) costs ~1.3 ms a render before a
 single pixel is drawn, and a ball 76 px across another ~1 ms of fragments —
 over the whole 1 ms window budget. And a point-sampled (aliased) edge biases
-the apparent size by up to 0.3 %, so it would need supersampling on top.
+the apparent size by up to 0.4 %, so it would need supersampling on top
+(measured: 4x4 supersampling of the ball's box cost ~5 ms and still left 6e-4).
 
 What we do: a camera-facing impostor with an anti-aliased rim
 --------------------------------------------------------------
@@ -39,8 +40,9 @@ the mid-level contour of any blurred curved edge does.
 A ramp samples well when it is 2–5 px wide on the image, so the ball has
 three rim variants (ramps :data:`RAMP_WIDTHS` = 1.08, 2.7 and 6.75 mm); each
 render draws the one nearest :data:`TARGET_RAMP_PX` (3.2 px) at the ball's
-distance — for f = 600 px the switches are at 0.32 m and 0.80 m — and parks
-the others beyond the far plane. The edge blur is thus 2–5 px wide at any
+distance — for f = 600 px the switches are at 0.32 m and 0.80 m — and
+parks the others beyond the far plane (a variant's body is made on first
+use). The edge blur is thus 2–5 px wide at any
 depth from ~0.13 m to ~2 m.
 
 The inside of the rim (a uniform flat-lit ball) is not drawn — each covered
