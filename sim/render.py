@@ -120,10 +120,10 @@ class CameraPose:
     def __post_init__(self) -> None:
         R = np.array(self.R_world_cam, dtype=float)
         t = np.array(self.t_world_cam, dtype=float)
-        # Cheap checks (this runs every frame): orthonormal to 1e-6, right-handed.
-        if R.shape != (3, 3) or np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or _det3(R) < 0:
+        # Scalar checks (this runs every frame): orthonormal to 1e-6, right-handed.
+        if R.shape != (3, 3) or not _is_rotation(R.tolist()):
             raise RenderError(f"R_world_cam must be a 3x3 rotation matrix, got {R.tolist()}")
-        if t.shape != (3,) or not np.all(np.isfinite(t)):
+        if t.shape != (3,) or not all(math.isfinite(x) for x in t.tolist()):
             raise RenderError(f"t_world_cam must be 3 finite numbers (m), got {t.tolist()}")
         object.__setattr__(self, "R_world_cam", R)
         object.__setattr__(self, "t_world_cam", t)
@@ -133,20 +133,37 @@ class CameraPose:
         return (np.asarray(points, dtype=float) - self.t_world_cam) @ self.R_world_cam
 
 
-def _det3(R: np.ndarray) -> float:
-    """Determinant of a 3x3 matrix in scalar arithmetic (numpy's is slow at this size)."""
-    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
-    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+def _is_rotation(rows: list[list[float]], tol: float = 1e-6) -> bool:
+    """Orthonormal rows (to ``tol``) and determinant +1, in scalar arithmetic."""
+    if not all(math.isfinite(x) for row in rows for x in row):
+        return False
+    for i in range(3):
+        for j in range(i, 3):
+            dot = sum(a * b for a, b in zip(rows[i], rows[j], strict=True))
+            if abs(dot - (1.0 if i == j else 0.0)) > tol:
+                return False
+    (a, b, c), (d, e, f), (g, h, i) = rows
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0
 
 
 def view_matrix(pose: CameraPose) -> list[float]:
-    """PyBullet view matrix (16 floats, column-major) for an OpenCV-convention pose."""
-    # OpenGL camera axes: x right, y up, z backwards = OpenCV axes with y, z flipped.
-    R_world_gl = pose.R_world_cam * np.array([1.0, -1.0, -1.0])
-    V = np.eye(4)
-    V[:3, :3] = R_world_gl.T
-    V[:3, 3] = -R_world_gl.T @ pose.t_world_cam
-    return V.T.ravel().tolist()
+    """PyBullet view matrix (16 floats, column-major) for an OpenCV-convention pose.
+
+    The OpenGL camera's axes are the OpenCV ones with y and z flipped; the
+    view matrix is ``[R_gl^T, -R_gl^T t; 0 0 0 1]`` (scalar arithmetic: it runs
+    every frame).
+    """
+    R = pose.R_world_cam.tolist()
+    t = pose.t_world_cam.tolist()
+    sign = (1.0, -1.0, -1.0)
+    # Row k of R_gl^T is column k of R_world_cam, times sign[k].
+    rows = [[sign[k] * R[r][k] for r in range(3)] for k in range(3)]
+    trans = [-sum(rows[k][r] * t[r] for r in range(3)) for k in range(3)]
+    # Column-major: column j holds element (i, j) for i = 0..3.
+    return [rows[0][0], rows[1][0], rows[2][0], 0.0,
+            rows[0][1], rows[1][1], rows[2][1], 0.0,
+            rows[0][2], rows[1][2], rows[2][2], 0.0,
+            trans[0], trans[1], trans[2], 1.0]
 
 
 def projection_matrix(
@@ -449,18 +466,19 @@ class InHandCamera:
         try:
             drawn = [face_camera(ball, c, pose.t_world_cam, self.camera.fx)
                      for ball, c in zip(self.balls, centres, strict=True)]
+            c_cams = [pose.camera_from_world(c) for c in centres]
             # Balls entirely behind the camera are invisible: no box needed.
-            boxes = [self._ball_box(pose, c, ball.radius, g)
-                     for ball, c, g in zip(self.balls, centres, drawn, strict=True)
-                     if pose.camera_from_world(c)[2] > -ball.radius]
+            boxes = [self._ball_box(cc, ball.radius, g)
+                     for ball, cc, g in zip(self.balls, c_cams, drawn, strict=True)
+                     if cc[2] > -ball.radius]
             if self._only_balls() and all(b is not None for b in boxes):
                 if not boxes:
                     return None, None
-                return self._coverage_of_boxes(view, pose, window, (U0, V0, Wr, Hr), boxes,
-                                               centres, drawn)
+                return self._coverage_of_boxes(view, window, (U0, V0, Wr, Hr), boxes,
+                                               c_cams, drawn)
             ideal = self._render_ideal(view, U0, V0, Wr, Hr)
-            for ball, c, geometry in zip(self.balls, centres, drawn, strict=True):
-                self._fill_hole(ideal, U0, V0, pose, c, ball.radius, geometry)
+            for ball, cc, geometry in zip(self.balls, c_cams, drawn, strict=True):
+                self._fill_hole(ideal, U0, V0, cc, ball.radius, geometry)
         except ValueError as exc:  # camera inside a ball
             raise RenderError(str(exc)) from None
         finally:
@@ -482,8 +500,7 @@ class InHandCamera:
         weights = self._weights[:, rows, cols][:, sub[0], sub[1]]
         return sub, _resample(ideal.ravel(), Wr, taps, weights)
 
-    def _coverage_of_boxes(self, view, pose: CameraPose, window: Window, region, boxes,
-                           centres, drawn):
+    def _coverage_of_boxes(self, view, window: Window, region, boxes, c_cams, drawn):
         """:meth:`_coverage` when the client holds only the balls: render their boxes alone.
 
         The tiny renderer pays per pixel and most of a frame is backdrop, so
@@ -505,8 +522,8 @@ class InHandCamera:
         ideal = np.zeros((v1 - v0 + 1 + 2 * pad, u1 - u0 + 1 + 2 * pad), dtype=np.float32)
         ideal[pad:-pad, pad:-pad] = self._render_ideal(view, u0, v0, u1 - u0 + 1, v1 - v0 + 1)
         A0, B0 = u0 - pad, v0 - pad  # global ideal coordinates of ideal[0, 0]
-        for ball, c, geometry in zip(self.balls, centres, drawn, strict=True):
-            self._fill_hole(ideal, A0, B0, pose, c, ball.radius, geometry)
+        for ball, cc, geometry in zip(self.balls, c_cams, drawn, strict=True):
+            self._fill_hole(ideal, A0, B0, cc, ball.radius, geometry)
         sub = self._sensor_rect(window, u0, u1, v0, v1)
         if sub is None:
             return None, None
@@ -627,11 +644,9 @@ class InHandCamera:
                cam.fy * (Y0 - hy) + cam.cy, cam.fy * (Y0 + hy) + cam.cy)
         return (a00, a01, a11, b0, b1, f), box
 
-    def _ball_box(self, pose: CameraPose, center_world: np.ndarray, R: float,
-                  geometry: RingGeometry):
+    def _ball_box(self, c_cam: np.ndarray, R: float, geometry: RingGeometry):
         """Integer ideal-pixel box (u0, u1, v0, v1, inclusive) holding the drawn rim; or None."""
-        image = self._cone_image(pose.camera_from_world(center_world), R,
-                                 polygon_factor() * geometry.outer)
+        image = self._cone_image(c_cam, R, polygon_factor() * geometry.outer)
         if image is None:
             return None
         u_lo, u_hi, v_lo, v_hi = image[1]
@@ -640,8 +655,8 @@ class InHandCamera:
                 int(np.floor(v_lo)) - 1, int(np.ceil(v_hi)) + 1)
 
     def _fill_hole(
-        self, ideal: np.ndarray, U0: int, V0: int, pose: CameraPose, center_world: np.ndarray,
-        R: float, geometry: RingGeometry,
+        self, ideal: np.ndarray, U0: int, V0: int, c_cam: np.ndarray, R: float,
+        geometry: RingGeometry,
     ) -> None:
         """Set coverage 1 inside the image of the ball's undrawn centre (see :mod:`sim.ball`).
 
@@ -649,7 +664,7 @@ class InHandCamera:
         anything drawn in front of the ball stays. Pixels are tested at their
         global ideal coordinates, so window and full frame agree exactly.
         """
-        image = self._cone_image(pose.camera_from_world(center_world), R, geometry.hole_radius)
+        image = self._cone_image(c_cam, R, geometry.hole_radius)
         if image is None:
             return  # not entirely in front: no elliptic image (documented limitation)
         (a00, a01, a11, b0, b1, f), (u_lo, u_hi, v_lo, v_hi) = image
