@@ -34,7 +34,7 @@ import numpy as np
 
 from controller.errors import ControllerSettingsError
 from delta.errors import UnreachablePoseError
-from delta.kinematics import ik, jacobian
+from delta.kinematics import elbow_tangents, ik, leg_vectors
 from delta.params import DeltaParams
 from delta.workspace import boundary_margin, within_joint_limits
 
@@ -154,8 +154,23 @@ class CartesianLimits:
 def joint_reference(params: DeltaParams, P: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Joint reference (rad) and rate (rad/s) for the platform at P (m) moving at v (m/s).
 
-    ``q = ik(params, P)``, ``qd = J(params, q)^-1 v``: the model in use.
+    ``q = ik(params, P)``, ``qd = J(params, q)^-1 v``: the model in use. The
+    inverse Jacobian is applied leg by leg from the implicit form of eq. (1)
+    (``L_i . v = (L_i . dB_i/dtheta_i) qd_i``, see
+    :func:`delta.kinematics.jacobian`) at the known P — no forward kinematics
+    and no 3x3 solve per cycle.
+
+    Raises
+    ------
+    UnreachablePoseError
+        Outside the workspace, or at a serial singularity (a forearm
+        perpendicular to its elbow's motion).
     """
     q = ik(params, P)
-    qd = np.linalg.solve(jacobian(params, q), np.asarray(v, dtype=float))
+    L = leg_vectors(params, q, P)
+    d = np.sum(L * elbow_tangents(params, q), axis=-1)
+    if np.any(np.abs(d) < 1e-9):
+        raise UnreachablePoseError(f"P = {np.asarray(P).tolist()} m is at a serial singularity: "
+                                   "a joint rate would be unbounded; keep away from the workspace edge")
+    qd = (L @ np.asarray(v, dtype=float)) / d
     return q, qd
