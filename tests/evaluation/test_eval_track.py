@@ -101,3 +101,26 @@ def test_track_unreachable_csv_leaves_nothing(tmp_path, capsys):
     assert main(["track", "--trajectory", str(csv), "--out", str(out)]) == 2
     assert "not trackable" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_ball_leaving_the_view_stops_the_robot_safely():
+    """On the simulator: the ball vanishes (moved far out of view); the robot coasts, stops, holds."""
+    from controller.tracker import TrackerSettings, VisualTracker
+    from sim.world import World, WorldConfig
+
+    robot = DeltaParams.table1()
+    settings = TrackerSettings(max_coast=0.1)
+    with World(WorldConfig(params=robot), seed=1) as world:  # ball hanging 0.5 m below the camera
+        tracker = VisualTracker(world.robot, robot, settings)
+        before = tracker.run(24)
+        assert not any(s.lost for s in before)
+        world.set_ball(np.array([0.6, 0.6, 1.45]))  # far outside the field of view
+        after = tracker.run(36)
+        assert after[0].lost and after[0].coasting
+        assert all(s.stopped for s in after[14:])  # 0.1 s of coasting, then stop
+        assert np.allclose(after[-1].v_cmd, 0.0)
+        # decelerated within the limit, and the platform holds still (< 0.1 mm/s)
+        v = np.array([s.v_cmd for s in before + after])
+        assert np.max(np.linalg.norm(np.diff(v, axis=0), axis=1)) <= 58.0 / 120 + 1e-9
+        assert np.linalg.norm(world.truth.platform_velocity()) < 1e-4
+        assert tracker.lost_frames == 36
