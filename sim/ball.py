@@ -68,9 +68,9 @@ import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet as pb
 
 from delta.camera import BALL_RADIUS
+from sim._pybullet import pb
 
 #: Sides of the impostor polygons.
 POLYGON_SIDES = 64

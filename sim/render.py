@@ -70,11 +70,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as pb
 from scipy.special import ndtri
 
 from delta.camera import BALL_RADIUS, Camera, sphere_silhouette_pixels
 from delta.interfaces import Window
+from sim._pybullet import pb
 from sim.ball import Ball, RingGeometry, create_ball, face_camera, polygon_factor, restore
 from sim.errors import SimError
 

@@ -27,17 +27,15 @@ that must be switched off; inertia must be set explicitly.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import sys
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as pb
 
 from delta.kinematics import fk, radial
 from delta.params import DeltaParams
+from sim._pybullet import pb
+from sim._pybullet import quiet_stdout as _quiet_stdout
 from sim.errors import MechanismError
 
 _Z = np.array([0.0, 0.0, 1.0])
@@ -320,20 +318,6 @@ class DeltaMechanism:
             forces=[s.max_torque] * 3, positionGains=[s.position_gain] * 3,
             velocityGains=[s.velocity_gain] * 3, physicsClientId=self.client,
         )
-
-
-@contextlib.contextmanager
-def _quiet_stdout():
-    """Silence C-level writes to fd 1 (PyBullet prints solver banners there, not via Python)."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 1)
-            yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 def configure_physics(client: int, time_step: float, solver_iterations: int = 50,

@@ -42,7 +42,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet as pb
 
 from delta.camera import BALL_RADIUS, CAMERA_PERIOD, Camera, CameraMount
 from delta.interfaces import Frame, ResolverReading, Window
@@ -50,6 +49,7 @@ from delta.kinematics import ik
 from delta.params import DeltaParams
 from delta.workspace import JOINT_LIMITS
 from sim import trajectories
+from sim._pybullet import pb
 from sim.errors import MechanismError, SimError, UnreachableTrajectoryError
 from sim.resolvers import ResolverModel
 from sim.robot import DeltaMechanism, MechanismSpec, configure_physics

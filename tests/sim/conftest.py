@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import pybullet as pb
 import pytest
+
+from sim._pybullet import pb
 
 
 @pytest.fixture

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-import pybullet as pb
 import pytest
 
 from delta import DeltaParams
 from delta.kinematics import fk
+from sim._pybullet import pb
 from sim.errors import MechanismError
 from sim.robot import DeltaMechanism, MechanismSpec, configure_physics
 
