@@ -231,5 +231,11 @@ def observability_text(rep: ObservabilityReport) -> str:
         "phi_1 = 0), so any yaw error of the separately measured R_robot_cam would go straight "
         "into phi. The paper's choice — fit (a, b, h, theta0, P0), keep phi and H nominal — "
         "loses nothing the data can honestly give.",
+        "",
+        "Scale: eq. (4) is homogeneous in lengths and only H - h enters, so increments too large "
+        "by a factor (1 + s) are fitted exactly by the robot scaled by (1 + s) (a, b, H - h, P0). "
+        "The calibrated lengths take their scale from the vision (the known ball radius and focal "
+        "length); a relative depth/scale error s of the vision becomes a length error of about "
+        "s x 1000 mm on b, and no residual can reveal a uniform one.",
     ]
     return "\n".join(lines)

@@ -125,6 +125,10 @@ def build_report(
     return report
 
 
+def _vec(v) -> str:
+    return "(" + ", ".join(f"{x:.4f}" for x in v) + ")"
+
+
 def _fmt(v, nd=4) -> str:
     return "" if v is None else f"{v:.{nd}f}"
 
@@ -190,6 +194,13 @@ def report_markdown(report: dict, nominal: DeltaParams, calibrated: DeltaParams,
                      for k, v in h.items() if k != "n_poses"]
             lines.append(f"- {group} ({h['n_poses']} poses): " + "; ".join(cells))
         lines.append("")
+    if "vision_error_vs_truth" in report:
+        v = report["vision_error_vs_truth"]
+        lines += ["## Vision error (simulation: measured vs true ball centre, camera frame)", "",
+                  "mean " + _vec(v["mean_mm"]) + " mm, std " + _vec(v["std_mm"]) + " mm, max |.| "
+                  + _vec(v["max_abs_mm"]) + " mm; increment error RMS " + _vec(v["increment_error_rms_mm"])
+                  + f" mm; depth error slope {v['depth_error_slope_mm_per_m']:.3f} mm per m of depth "
+                  "(a depth scale error the calibration turns into length errors).", ""]
     if observability_md:
         lines += ["## Observability", "", observability_md, ""]
     if "timings" in report:

@@ -29,7 +29,7 @@ from calibration.poses import DEFAULT_BALL, select_poses
 from calibration.report import build_report, heldout_errors, report_markdown, write_outputs
 from calibration.solver import SOLVERS, solve
 from delta.camera import Camera, CameraMount
-from delta.kinematics import ik
+from delta.kinematics import fk, ik
 from delta.params import DeltaParams
 from delta.workspace import sample_workspace
 from evaluation.commands.common import finite_float, load_params
@@ -122,13 +122,35 @@ def run(args: argparse.Namespace) -> int:
                 "vision": args.vision if args.data is None else None}
     if info:
         settings["sim"] = {k: v for k, v in info.items() if k != "capture_wall_s"}
+    vision_error = _vision_error(data, truth, info, ball) if info and truth is not None else None
     timings["total_s"] = time.perf_counter() - t_start
     report = build_report(res, data, nominal, truth=truth, heldout=heldout, observability=obs.as_dict(),
                           timings=timings, settings=settings)
+    if vision_error is not None:
+        report["vision_error_vs_truth"] = vision_error
     md = report_markdown(report, nominal, res.params, truth, observability_text(obs))
     paths = write_outputs(args.out, res, report, md, data)
     _summary(report, paths)
     return 0
+
+
+def _vision_error(data: CalibrationData, truth: DeltaParams, info: dict, ball: np.ndarray) -> dict:
+    """Scoring only (simulation): measured ball centres against the true ones.
+
+    The true centre is the as-built robot's FK at the measured resolver
+    readings seen through the true camera mount. The depth slope (error of
+    the depth per metre of depth) is the part that acts like a scale error
+    of the increments, which the calibration turns into length errors.
+    """
+    mount = CameraMount(data.R_robot_cam, info["true_mount_offset"])
+    c_true = mount.camera_from_robot(fk(truth, data.q), ball)
+    err = data.c - c_true
+    slope, _ = np.polyfit(c_true[:, 2], err[:, 2], 1)
+    inc = -(err - err[data.reference]) @ data.R_robot_cam.T
+    return {"mean_mm": (err.mean(axis=0) * 1e3).tolist(), "std_mm": (err.std(axis=0) * 1e3).tolist(),
+            "max_abs_mm": (np.abs(err).max(axis=0) * 1e3).tolist(),
+            "depth_error_slope_mm_per_m": float(slope * 1e3),
+            "increment_error_rms_mm": (np.sqrt(np.mean(inc**2, axis=0)) * 1e3).tolist()}
 
 
 def _capture(args, nominal: DeltaParams, truth: DeltaParams, ball: np.ndarray):

@@ -50,3 +50,24 @@ def test_common_phi_offset_is_a_camera_yaw():
     np.testing.assert_allclose(res.params.phi - truth.phi, eps, atol=1e-9)
     for f in ("a", "b", "h", "theta0"):
         np.testing.assert_allclose(getattr(res.params, f), getattr(truth, f), atol=1e-9)
+
+
+def test_a_vision_scale_error_is_a_robot_scale_error():
+    # Eq. (4) is homogeneous in lengths and only H - h enters: increments 1e-3 too
+    # large are fitted exactly (zero residual) by the robot scaled by 1.001 — the
+    # calibration's length scale is the vision's (the known ball radius), and no
+    # residual can reveal an error of it.
+    from calibration.data import CalibrationData
+    from calibration.solver import solve
+
+    truth = DeltaParams.table1()
+    good = synthetic_data(truth, pose_set(300, 1).q, DEFAULT_BALL)
+    s = 1e-3
+    scaled = CalibrationData(good.q, good.q_std, good.c * (1 + s), good.c_cov, good.n_images,
+                             good.R_robot_cam)
+    res = solve(scaled, DeltaParams.nominal())
+    np.testing.assert_allclose(res.params.a, truth.a * (1 + s), atol=1e-9)
+    np.testing.assert_allclose(res.params.b, truth.b * (1 + s), atol=1e-9)
+    np.testing.assert_allclose(res.params.h, truth.H - (1 + s) * (truth.H - truth.h), atol=1e-9)
+    np.testing.assert_allclose(res.params.theta0, truth.theta0, atol=1e-9)
+    assert np.max(np.abs(res.misfit_final)) < 1e-10
