@@ -21,7 +21,6 @@ import argparse
 from collections.abc import Mapping
 from pathlib import Path
 
-import cv2
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
@@ -126,9 +125,9 @@ def log_trial(
     rec.log("world/ball/true", rr.Points3D.from_fields(radii=[BALL_RADIUS], colors=[(250, 200, 40)]),
             static=True)
     cam_pos = result.platform_true + mount.offset
+    rotations = np.repeat(mount.R_robot_cam[None], len(cam_pos), axis=0)
     rec.send_columns("world/robot/camera", indexes=[times, frames],
-                     columns=rr.Transform3D.columns(translation=cam_pos,
-                                                    mat3x3=np.repeat(mount.R_robot_cam[None], len(cam_pos), 0)))
+                     columns=rr.Transform3D.columns(translation=cam_pos, mat3x3=rotations))
     A = np.c_[robot.H[:, None] * radial(robot)[:, :2], np.zeros(3)]
     for k in range(0, len(result.t), ROBOT_DECIMATION):
         rec.set_time("sim_time", duration=float(result.t[k]))
@@ -141,14 +140,12 @@ def log_trial(
     for kept in result.images:
         canvas = np.full((camera.height, camera.width), 0, dtype=np.uint8)
         u0, v0, w, h = kept.window
-        img = kept.image if kept.image.ndim == 2 else cv2.cvtColor(kept.image, cv2.COLOR_RGB2GRAY)
+        img = kept.image if kept.image.ndim == 2 else kept.image.mean(axis=2).astype(np.uint8)
         canvas[v0:v0 + h, u0:u0 + w] = img
-        ok, jpeg = cv2.imencode(".jpg", canvas, [cv2.IMWRITE_JPEG_QUALITY, 80])
-        if not ok:  # pragma: no cover - cv2 encodes any uint8 image
-            continue
         rec.set_time("sim_time", duration=kept.t)
         rec.set_time("frame", sequence=kept.index)
-        rec.log("world/robot/camera/image", rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg"))
+        # Noisy frames are large: JPEG keeps a recording of many frames small.
+        rec.log("world/robot/camera/image", rr.Image(canvas).compress(jpeg_quality=80))
 
 
 def _running_tip(result: TrialResult) -> np.ndarray:

@@ -30,14 +30,13 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
-from delta.camera import CAMERA_PERIOD, Camera
+from delta.camera import Camera
 from delta.errors import RobotenisError
 from delta.params import DeltaParams
 from evaluation.commands.common import load_params, write_json
 from evaluation.experiment import TrialResult, resolve_trajectory, run_trial
 from evaluation.table2 import LABELS, TipCell, table2_json, table2_markdown
+from evaluation.tip import tip_sums
 
 
 class ReproduceError(RobotenisError):
@@ -148,16 +147,10 @@ def run_trials(jobs: Sequence[_TrialJob], workers: int,
 
 
 def tip_cell(result: TrialResult) -> TipCell:
-    """The TIP sums of one trial, over the samples its metrics use (see :mod:`evaluation.tip`)."""
+    """The TIP sums of one trial, over the samples its metrics use (after ``settle_time``)."""
     keep = result.t >= result.settle_time
-
-    def sums(e: np.ndarray, v: np.ndarray) -> tuple[float, float]:
-        ok = np.all(np.isfinite(e), axis=1) & np.all(np.isfinite(v), axis=1)
-        return (float(np.sum(np.linalg.norm(e[ok], axis=1))),
-                float(np.sum(np.linalg.norm(v[ok], axis=1))) * CAMERA_PERIOD)
-
-    return TipCell(*sums(result.error_vis[keep], result.ball_est_vel[keep]),
-                   *sums(result.error_true[keep], result.ball_true_vel[keep]))
+    return TipCell(*tip_sums(result.error_vis[keep], result.ball_est_vel[keep]),
+                   *tip_sums(result.error_true[keep], result.ball_true_vel[keep]))
 
 
 class Staging:

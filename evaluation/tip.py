@@ -27,11 +27,13 @@ import numpy as np
 from delta.camera import CAMERA_PERIOD
 
 
-def tip(errors: np.ndarray, velocities: np.ndarray, period: float = CAMERA_PERIOD) -> float:
-    """TIP of error vectors (m, (N, 3)) and ball velocities (m/s, (N, 3)).
+def tip_sums(
+    errors: np.ndarray, velocities: np.ndarray, period: float = CAMERA_PERIOD
+) -> tuple[float, float]:
+    """The two sums of eq. (23): ``(sum |e|, T sum |v|)`` in m, over samples where both are finite.
 
-    Samples where either vector is not finite (no estimate yet) are left out
-    of both sums. Returns NaN when no sample remains or the ball never moved.
+    Kept separate so trials can be pooled honestly (the ratio of pooled sums is
+    the TIP of the concatenated run; a mean of ratios is not).
 
     Raises
     ------
@@ -45,9 +47,20 @@ def tip(errors: np.ndarray, velocities: np.ndarray, period: float = CAMERA_PERIO
     if not period > 0:
         raise ValueError(f"period must be positive (s), got {period!r}")
     ok = np.all(np.isfinite(e), axis=1) & np.all(np.isfinite(v), axis=1)
-    if not np.any(ok):
-        return float("nan")
-    den = float(np.sum(np.linalg.norm(v[ok], axis=1))) * period
-    if den <= 0:
-        return float("nan")
-    return float(np.sum(np.linalg.norm(e[ok], axis=1)) / den)
+    return (float(np.sum(np.linalg.norm(e[ok], axis=1))),
+            float(np.sum(np.linalg.norm(v[ok], axis=1))) * period)
+
+
+def tip(errors: np.ndarray, velocities: np.ndarray, period: float = CAMERA_PERIOD) -> float:
+    """TIP of error vectors (m, (N, 3)) and ball velocities (m/s, (N, 3)).
+
+    Samples where either vector is not finite (no estimate yet) are left out
+    of both sums. Returns NaN when no sample remains or the ball never moved.
+
+    Raises
+    ------
+    ValueError
+        On mismatched shapes or a non-positive period.
+    """
+    num, den = tip_sums(errors, velocities, period)
+    return num / den if den > 0 else float("nan")

@@ -1,7 +1,8 @@
-"""PyBullet, imported once without its build-time banner on stdout.
+"""PyBullet, imported once without its build-time banner.
 
-``import pybullet`` prints "pybullet build time: ..." from C straight to file
-descriptor 1, which would corrupt the JSON a ``--json`` command prints. Every
+``import pybullet`` prints "pybullet build time: ..." from C straight to a file
+descriptor (stderr), and some solvers print banners to stdout; either would
+spoil a ``--json`` output or the one-line error a command promises. Every
 module of ``sim`` imports ``pb`` from here.
 """
 
@@ -13,20 +14,23 @@ import sys
 
 
 @contextlib.contextmanager
-def quiet_stdout():
-    """Silence C-level writes to fd 1 (PyBullet prints banners there, not via Python)."""
+def quiet_stdout(fds: tuple[int, ...] = (1,)):
+    """Silence C-level writes to the file descriptors ``fds`` (PyBullet bypasses Python's streams)."""
     sys.stdout.flush()
-    saved = os.dup(1)
+    sys.stderr.flush()
+    saved = [os.dup(fd) for fd in fds]
     try:
         with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 1)
+            for fd in fds:
+                os.dup2(devnull.fileno(), fd)
             yield
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd, copy in zip(fds, saved, strict=True):
+            os.dup2(copy, fd)
+            os.close(copy)
 
 
-with quiet_stdout():
+with quiet_stdout((1, 2)):
     import pybullet as pb
 
 __all__ = ["pb", "quiet_stdout"]
