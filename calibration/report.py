@@ -83,6 +83,7 @@ def build_report(
         rows.append({k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in row.items()})
     report = {
         "solver": result.solver,
+        "weights": result.extra.get("weights", "none"),
         "converged": result.converged,
         "message": result.message,
         "solve_time_s": result.solve_time,
@@ -143,7 +144,7 @@ def report_markdown(report: dict, nominal: DeltaParams, calibrated: DeltaParams,
         if "truth_P0_m" in report:
             p0["as-built"] = np.asarray(report["truth_P0_m"])
     lines = ["# Kinematic calibration report", "",
-             f"Solver `{report['solver']}`: {report['message']}; "
+             f"Solver `{report['solver']}` (weights: {report['weights']}): {report['message']}; "
              f"solve {report['solve_time_s'] * 1e3:.1f} ms.",
              f"Poses used: {report['n_poses']} (images per pose: median "
              f"{report['n_images_per_pose']['median']:g}, min {report['n_images_per_pose']['min']}); "

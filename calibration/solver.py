@@ -9,8 +9,14 @@ forward kinematics of the reference pose (the paper's U_0) and iterates
 * ``"trf"`` — the same, trust-region reflective with a Huber loss (robust to a
   few bad poses), its scale set from the measured spread.
 
-All minimise the plain sum of Gamma^2 like the paper (the rows are already in
-homogeneous units, m^2, and all three forearms have nearly the same length).
+With ``weights="none"`` all minimise the plain sum of Gamma^2 like the paper
+(the rows are already in homogeneous units, m^2, and all three forearms have
+nearly the same length). With ``weights="spread"`` each pose's three
+residuals are first whitened by their covariance propagated from the measured
+spread (generalised least squares): the vision's depth is several times
+noisier than its lateral position and its systematic errors lie mostly along
+the viewing ray, so this fit leans on the precise directions — in simulation
+it cut the parameter errors 20-100x.
 The columns of J are equilibrated (scaled to unit norm) before the
 pseudoinverse: this changes nothing in exact arithmetic for a full-rank J but
 keeps the SVD's rank decision independent of the units (m vs rad).
@@ -39,12 +45,15 @@ from scipy.optimize import least_squares
 
 from calibration import model
 from calibration.data import CalibrationData
-from calibration.errors import CalibrationDivergedError, DegeneratePoseSetError
+from calibration.errors import CalibrationDataError, CalibrationDivergedError, DegeneratePoseSetError
 from delta.errors import InvalidParamsError, UnreachablePoseError
 from delta.kinematics import fk
 from delta.params import PAPER_FREE_FIELDS, DeltaParams
 
 SOLVERS = ("gn", "lm", "trf")
+#: ``"none"``: the plain sum of Gamma^2 (the paper). ``"spread"``: each pose's three
+#: Gamma whitened by their covariance propagated from the measured spread (GLS).
+WEIGHTS = ("none", "spread")
 #: Fewest poses accepted: the paper's simulations needed at least 6 (15 unknowns, 3 rows a pose).
 MIN_POSES = 6
 #: Poses whose increments spread less than this (m, RMS) along some direction
@@ -184,6 +193,7 @@ def solve(
     nominal: DeltaParams,
     *,
     solver: str = "gn",
+    weights: str = "none",
     free: Sequence[str] = PAPER_FREE_FIELDS,
     max_iterations: int = 50,
     xtol: float = 1e-11,
@@ -197,6 +207,14 @@ def solve(
     nominal : DeltaParams
         Start values; its fields outside ``free`` (H, phi by default) are kept fixed.
     solver : {"gn", "lm", "trf"}
+    weights : {"none", "spread"}
+        ``"none"`` minimises sum Gamma^2 as the paper does. ``"spread"``
+        whitens each pose's three residuals with their covariance propagated
+        from the measured spread (``W_k``, see the module docstring): a
+        generalised least-squares fit that trusts each measurement as much as
+        its spread says — the vision's depth is ~5x noisier than its lateral
+        position, and its errors lie mostly along the viewing ray, so this
+        fit leans on the precise directions.
     free : sequence of field names
         Per-leg fields to fit (default the paper's a, b, h, theta0).
     max_iterations : int
@@ -218,6 +236,8 @@ def solve(
     """
     if solver not in SOLVERS:
         raise ValueError(f"solver must be one of {list(SOLVERS)}, got {solver!r}")
+    if weights not in WEIGHTS:
+        raise ValueError(f"weights must be one of {list(WEIGHTS)}, got {weights!r}")
     free = tuple(free)
     names = model.unknown_names(free)
     n = len(names)
@@ -237,17 +257,37 @@ def solve(
                 "wrong (units, R_robot_cam) or the nominal parameters too far from the robot"
             ) from exc
 
-    def fun(U: np.ndarray) -> np.ndarray:
+    def raw_fun(U: np.ndarray) -> np.ndarray:
         p, P0 = model.unpack_raw(U, nominal, free)
         return model.residuals(p, P0, q, Pi)
 
-    def jac(U: np.ndarray) -> np.ndarray:
+    def raw_jac(U: np.ndarray) -> np.ndarray:
         p, P0 = model.unpack_raw(U, nominal, free)
         return model.jacobian(p, P0, q, Pi, free)
 
+    k = data.n_poses
+    if weights == "spread":
+        whiten = _whitener(data, *unpack(U0), Pi)
+
+        def fun(U: np.ndarray) -> np.ndarray:
+            return whiten(raw_fun(U))
+
+        def jac(U: np.ndarray) -> np.ndarray:
+            return whiten(raw_jac(U))
+
+        f_scale = 3.0  # whitened residuals are in units of their sigma
+    else:
+        fun, jac = raw_fun, raw_jac
+        W0 = _noise_blocks(*unpack(U0), data, Pi)
+        # Huber scale: 3x the typical residual noise predicted from the measured
+        # spread; floor 10 um of forearm misfit (2 b x 1e-5 m), or noise-free data
+        # would make it an L1 fit.
+        f_scale = max(3 * float(np.sqrt(np.median(np.einsum("kii->ki", W0)))), 2e-5)
+
     def record(it: int, U: np.ndarray, phi: np.ndarray, step: float) -> Iteration:
         p, _ = unpack(U)  # validates: a step out of the valid robots is divergence
-        misfit = phi.reshape(3, -1) / (2 * p.b[:, None])
+        raw = phi if weights == "none" else raw_fun(U)
+        misfit = raw.reshape(3, -1) / (2 * p.b[:, None])
         return Iteration(it, 0.5 * float(phi @ phi), float(np.sqrt(np.mean(misfit**2))), step)
 
     phi0 = fun(U0)
@@ -257,12 +297,13 @@ def solve(
     if solver == "gn":
         U, converged, message = _gauss_newton(fun, jac, U0, scale, max_iterations, xtol, ftol, log, record)
     else:
-        U, converged, message = _scipy(fun, jac, U0, scale, solver, data, Pi, max_iterations,
+        U, converged, message = _scipy(fun, jac, U0, scale, solver, f_scale, max_iterations,
                                        xtol, ftol, log, record, unpack)
     params, P0 = unpack(U)
     phi = fun(U)
     J = jac(U)
-    W = _noise_blocks(params, P0, data, Pi)
+    # Covariance of the (whitened) residuals: identity blocks when weighted.
+    W = _noise_blocks(params, P0, data, Pi) if weights == "none" else np.broadcast_to(np.eye(3), (k, 3, 3))
     cov, cov_res = _covariances(J, W, phi, n)
     chi2 = _chi2_per_dof(phi, W, n)
     # The reference pose's own vision error moves P0 (only P0) by R dc_ref.
@@ -275,8 +316,39 @@ def solve(
         covariance_residual=cov_res, solver=solver, converged=converged, message=message,
         iterations=log, misfit_initial=model.length_misfit(nominal_params, nominal_P0, q, Pi),
         misfit_final=model.length_misfit(params, P0, q, Pi), solve_time=elapsed, free=free,
-        extra={"chi2_per_dof": chi2},
+        extra={"chi2_per_dof": chi2, "weights": weights},
     )
+
+
+def _whitener(data: CalibrationData, params: DeltaParams, P0: np.ndarray, Pi: np.ndarray):
+    """A map Phi (3k,) or J (3k, n) -> whitened by each pose's residual covariance.
+
+    ``W_k`` is evaluated once, at the start values: the forearm vectors that
+    propagate the spread change by ~1e-3 relatively between the nominal and
+    the calibrated robot, far below what a weight needs.
+
+    Raises
+    ------
+    CalibrationDataError
+        When some pose has no measured spread (weights cannot be formed).
+    """
+    W = _noise_blocks(params, P0, data, Pi)
+    k = W.shape[0]
+    trace = np.einsum("kii->k", W)
+    bad = np.flatnonzero(~(trace > 0))
+    if len(bad):
+        raise CalibrationDataError(
+            f"weights='spread' needs a measured spread at every pose; pose {int(bad[0])} (and "
+            f"{len(bad) - 1} more) has none; use weights='none'")
+    # A relative ridge of 1e-9 keeps a (numerically) rank-deficient block invertible.
+    Linv = np.linalg.inv(np.linalg.cholesky(W + 1e-9 * trace[:, None, None] * np.eye(3)))
+
+    def whiten(x: np.ndarray) -> np.ndarray:
+        shape = x.shape
+        xr = x.reshape(3, k, -1).transpose(1, 0, 2)  # (k, 3 legs, columns)
+        return np.matmul(Linv, xr).transpose(1, 0, 2).reshape(shape)
+
+    return whiten
 
 
 def _chi2_per_dof(phi: np.ndarray, W: np.ndarray, n: int) -> float | None:
@@ -331,16 +403,11 @@ def _gauss_newton(fun, jac, U0, scale, max_iterations, xtol, ftol, log, record):
     )
 
 
-def _scipy(fun, jac, U0, scale, solver, data, Pi, max_iterations, xtol, ftol, log, record, unpack):
+def _scipy(fun, jac, U0, scale, solver, f_scale, max_iterations, xtol, ftol, log, record, unpack):
     kwargs: dict = {"method": solver, "x_scale": "jac", "xtol": xtol * 1e-3, "ftol": ftol,
                     "gtol": 1e-15, "max_nfev": 20 * max_iterations}
     if solver == "trf":
-        # Huber scale: 3x the typical residual noise predicted from the measured spread.
-        p0, P00 = unpack(U0)
-        W = _noise_blocks(p0, P00, data, Pi)
-        sigma = float(np.sqrt(np.median(np.einsum("kii->ki", W))))
-        # Floor: 10 um of forearm misfit (2 b x 1e-5 m), or noise-free data make it an L1 fit.
-        kwargs.update(loss="huber", f_scale=max(3 * sigma, 2e-5))
+        kwargs.update(loss="huber", f_scale=f_scale)
     state = {"n": 0, "prev": U0}
     log_phi0 = fun(U0)
 

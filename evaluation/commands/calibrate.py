@@ -27,7 +27,7 @@ from calibration.errors import PoseSelectionError
 from calibration.observability import analyse, observability_text
 from calibration.poses import DEFAULT_BALL, select_poses
 from calibration.report import build_report, heldout_errors, report_markdown, write_outputs
-from calibration.solver import SOLVERS, solve
+from calibration.solver import SOLVERS, WEIGHTS, solve
 from delta.camera import Camera, CameraMount
 from delta.kinematics import fk, ik
 from delta.params import DeltaParams
@@ -64,6 +64,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--solver", choices=SOLVERS, default="gn",
                    help="gn: Gauss-Newton with pseudoinverse (eq. 8); lm: Levenberg-Marquardt; "
                         "trf: trust region with Huber loss (default: gn)")
+    p.add_argument("--weights", choices=WEIGHTS, default="spread",
+                   help="spread: weight each pose's equations by the covariance propagated from the "
+                        "measured image-to-image spread (generalised least squares; default); none: "
+                        "the paper's plain sum of squares. Falls back to none when the data carry no "
+                        "spread")
     p.add_argument("--out", type=Path, default=Path("calibration_out"), metavar="DIR",
                    help="output directory (default: calibration_out)")
     p.add_argument("--data", type=Path, default=None, metavar="FILE",
@@ -111,12 +116,17 @@ def run(args: argparse.Namespace) -> int:
         truth = load_params(args.robot or "table1")
         data, info = _capture(args, nominal, truth, ball)
         timings["capture_wall_s"] = info["capture_wall_s"]
-    res = solve(data, nominal, solver=args.solver)
+    weights = args.weights
+    if weights == "spread" and np.any(np.einsum("kii->k", data.c_cov) <= 0):
+        print("robotenis calibrate: note: the data carry no measured spread; using --weights none",
+              file=sys.stderr)
+        weights = "none"
+    res = solve(data, nominal, solver=args.solver, weights=weights)
     timings["solve_s"] = res.solve_time
     obs = analyse(data, res.params, res.P0)
     heldout = _heldout(nominal, truth, res.params, args.seed, args.heldout, ball) if truth else None
     settings = {"poses": data.n_poses, "images": int(np.median(data.n_images)), "seed": args.seed,
-                "solver": args.solver, "data": str(args.data) if args.data else None,
+                "solver": args.solver, "weights": weights, "data": str(args.data) if args.data else None,
                 "ball_m": ball.tolist(), "method": args.method,
                 "distance_range_cm": list(args.distance_range),
                 "vision": args.vision if args.data is None else None}
@@ -184,7 +194,7 @@ def _capture(args, nominal: DeltaParams, truth: DeltaParams, ball: np.ndarray):
 def _summary(report: dict, paths: dict) -> None:
     res = report["residuals"]
     print(f"calibrated {report['n_poses']} poses ({len(report['skipped'])} skipped) with "
-          f"{report['solver']}: {report['message']}")
+          f"{report['solver']}, weights {report['weights']}: {report['message']}")
     print(f"residual RMS {res['before']['rms_mm']:.4f} mm (nominal) -> {res['after']['rms_mm']:.5f} mm")
     if "max_abs_error" in report:
         m = report["max_abs_error"]

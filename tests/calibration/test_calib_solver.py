@@ -6,7 +6,7 @@ from calib_fakes import pose_set
 
 from calibration import model
 from calibration.data import CalibrationData
-from calibration.errors import CalibrationDivergedError, DegeneratePoseSetError
+from calibration.errors import CalibrationDataError, CalibrationDivergedError, DegeneratePoseSetError
 from calibration.poses import DEFAULT_BALL
 from calibration.solver import solve
 from calibration.synthetic import perturbed_robot, synthetic_data
@@ -22,11 +22,12 @@ def _truth_U(truth, data):
     return model.pack(truth, fk(truth, data.q[data.reference]))
 
 
-@pytest.mark.parametrize("solver", ["gn", "lm", "trf"])
-def test_noise_free_data_recover_table1_to_1e9(solver):
+@pytest.mark.parametrize(("solver", "weights"),
+                         [("gn", "none"), ("lm", "none"), ("trf", "none"), ("gn", "spread")])
+def test_noise_free_data_recover_table1_to_1e9(solver, weights):
     truth = DeltaParams.table1()
     data = synthetic_data(truth, pose_set(300, 1).q, DEFAULT_BALL)
-    res = solve(data, NOMINAL, solver=solver)
+    res = solve(data, NOMINAL, solver=solver, weights=weights)
     # Zero-residual problem: GN converges quadratically to rounding (~1e-15 m);
     # 1e-9 (m, rad) is the bar.
     assert res.converged
@@ -62,6 +63,35 @@ def test_noisy_recovery_within_reported_uncertainty(seed):
     # 1: the fit is unweighted (eq. 8) while the noise is not isotropic (depth 5x
     # worse), so OLS residuals weighted by W^-1 exceed the dof; seeds 21-24 give 1.0-2.8.
     assert 0.7 < res.extra["chi2_per_dof"] < 4
+
+
+@pytest.mark.parametrize("seed", [31, 32])
+def test_weighted_fit_recovery_and_its_uncertainty(seed):
+    rng = np.random.default_rng(seed)
+    truth = perturbed_robot(NOMINAL, rng)
+    data = synthetic_data(truth, pose_set(120, 4).q, DEFAULT_BALL, rng, sigma_c=SIGMA, n_images=1)
+    plain = solve(data, NOMINAL)
+    res = solve(data, NOMINAL, weights="spread")
+    err = res.U - _truth_U(truth, data)
+    z = err / res.std_errors
+    # GLS with the true noise model: z ~ N(0, 1) (15 of them: all within 4) and the
+    # whitened residuals are 1 per degree of freedom (+-0.08 for ~350 dof; 0.75-1.3).
+    assert np.max(np.abs(z)) < 4.0, z
+    assert 0.75 < res.extra["chi2_per_dof"] < 1.3
+    # Weighting by the anisotropic noise (depth 5x lateral) beats the plain fit.
+    assert np.linalg.norm(err / res.std_errors) < np.linalg.norm((plain.U - _truth_U(truth, data))
+                                                                 / res.std_errors)
+    assert np.all(res.std_errors <= plain.std_errors * 1.0001)
+
+
+def test_weighted_fit_needs_a_spread():
+    good = synthetic_data(DeltaParams.table1(), pose_set(60, 2).q, DEFAULT_BALL)
+    blank = CalibrationData(good.q, good.q_std, good.c, np.zeros_like(good.c_cov), good.n_images,
+                            good.R_robot_cam)
+    with pytest.raises(CalibrationDataError, match="needs a measured spread at every pose"):
+        solve(blank, NOMINAL, weights="spread")
+    with pytest.raises(ValueError, match="weights must be one of"):
+        solve(good, NOMINAL, weights="ols")
 
 
 def test_same_data_same_numbers():
