@@ -172,10 +172,17 @@ def report_markdown(report: dict, nominal: DeltaParams, calibrated: DeltaParams,
               f"max {res['after']['max_abs_mm']:.5f} mm", ""]
     chi2 = report.get("chi2_per_dof")
     if chi2 is not None:
-        verdict = ("the measured spread explains the residuals" if chi2 < 3 else
-                   "the residuals are far larger than the measured spread predicts: systematic errors "
-                   "(vision bias, or errors the model cannot express such as phi/H) dominate, so the "
-                   "residual-based standard errors are the realistic ones")
+        if chi2 < 2:
+            verdict = "the measured spread explains the residuals"
+        elif chi2 < 30:
+            verdict = ("the residuals are somewhat larger than the measured spread predicts (small "
+                       "systematic errors, e.g. vision bias): the residual-based standard errors "
+                       "are the more realistic ones")
+        else:
+            verdict = ("the residuals are far larger than the measured spread predicts: systematic "
+                       "errors (vision bias, or errors the model cannot express such as phi or H "
+                       "off nominal) dominate; trust the residual-based standard errors at most, "
+                       "and check the robot's H and phi")
         lines += [f"chi^2 per degree of freedom (residuals weighted by the propagated spread): "
                   f"{chi2:.3g} — {verdict}.", ""]
     if "max_abs_error" in report:
