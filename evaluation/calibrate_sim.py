@@ -86,7 +86,7 @@ class StaticSceneRenderer:
             if c[2] <= 2 * radius or np.hypot(c[0], c[1]) > 1.5 * c[2]:
                 return False  # let the real renderer decide
             px = silhouette_pixels(self.camera, c[None], radius, n=32)[0]
-            lo, hi = px.min(axis=0) - 3, px.max(axis=0) + 3
+            lo, hi = px.min(axis=0) - 8, px.max(axis=0) + 8
             if not (hi[0] < window.u0 or lo[0] > window.u0 + window.width - 1
                     or hi[1] < window.v0 or lo[1] > window.v0 + window.height - 1):
                 return False
