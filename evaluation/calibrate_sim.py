@@ -12,7 +12,7 @@ Both are exact up to a stated bound and both can be switched off:
 * **static-scene rendering** (:class:`StaticSceneRenderer`): when neither the
   camera (to 1e-9 m / 1e-9 in R) nor the ball moved since the last frame of
   the same window, the noiseless coverage image is reused and only fresh
-  sensor noise is drawn; a window that the ball's silhouette (plus 3 px)
+  sensor noise is drawn; a window that the ball's silhouette (plus 8 px)
   does not touch is blank backdrop + noise without calling the renderer
   (the render client holds nothing but the ball).
 * **holding still** (:class:`HoldingWorld`): when the joint reference is a
