@@ -8,11 +8,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")  # files only; never open a window
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from evaluation.experiment import TrialResult  # noqa: E402
-from evaluation.table2 import LABELS, TipCell  # noqa: E402
+from evaluation.experiment import TrialResult
+from evaluation.table2 import LABELS, TipCell
 
 _COLOURS = {"nominal": "tab:red", "calibrated": "tab:blue", "as_built": "tab:green"}
 

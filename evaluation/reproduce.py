@@ -52,8 +52,10 @@ class ReproduceConfig:
     """Everything a run depends on; the defaults reproduce the paper's settings.
 
     ``poses`` / ``images``: calibration poses and images averaged per pose (paper:
-    300 x 500). ``duration``: simulated seconds per tracking trial. ``seed``
-    seeds the calibration and, offset per trajectory, the trials.
+    300 x 500). ``duration``: simulated seconds per tracking trial.
+    ``error_scale``: build the as-built robot with its departure from nominal
+    multiplied by this factor (see :func:`scale_errors`; 1 = the robot file as
+    given). ``seed`` seeds the calibration and, offset per trajectory, the trials.
     """
 
     trajectories: tuple[str, ...] = STANDARD_TRAJECTORIES
@@ -61,6 +63,7 @@ class ReproduceConfig:
     images: int = 500
     solver: str = "gn"
     duration: float = 20.0
+    error_scale: float = 1.0
     seed: int = 0
     workers: int = 0  # 0: one per core
     showcase: str | None = None  # trajectory whose world goes into the recording (default: first)
@@ -78,6 +81,8 @@ class ReproduceConfig:
             raise ReproduceError(f"--images must be >= 1, got {self.images}")
         if not self.duration > 2.0:
             raise ReproduceError(f"--duration must exceed the 2 s settling time, got {self.duration}")
+        if not 0 < self.error_scale <= 20:
+            raise ReproduceError(f"--error-scale must lie in (0, 20], got {self.error_scale}")
         if not self.trajectories:
             raise ReproduceError("at least one trajectory is needed")
         if len(set(self.trajectories)) != len(self.trajectories):
@@ -188,18 +193,33 @@ UNITS = ("TIP = sum|e| / sum|v| T (eq. 23): e in mm, v in mm per visual sample (
          "ball velocity.")
 
 
+def scale_errors(nominal: DeltaParams, robot: DeltaParams, scale: float) -> DeltaParams:
+    """``nominal + scale * (robot - nominal)``, field by field (m, rad).
+
+    A robot built ``scale`` times worse (or better) than ``robot`` in the same
+    directions: the knob for studying how the size of the kinematic errors
+    drives the TIP penalty of uncalibrated parameters.
+    """
+    from delta.params import FIELDS
+
+    return nominal.replace(**{f: getattr(nominal, f) + scale * (getattr(robot, f) - getattr(nominal, f))
+                              for f in FIELDS})
+
+
 def reproduce(config: ReproduceConfig, *, robot_spec: str, out: Path,
               viewer: argparse.Namespace | None = None, progress: bool = True) -> dict:
     """Run the whole reproduction; returns the Table 2 JSON (also written to ``out``)."""
     t0 = time.perf_counter()
-    robot = load_params(robot_spec)
     nominal = DeltaParams.nominal()
+    robot = scale_errors(nominal, load_params(robot_spec), config.error_scale)
     # Fail fast on bad trajectories (unknown name, bad CSV) before minutes of work.
     for k, name in enumerate(config.trajectories):
         resolve_trajectory(name, seed=config.seed + k)
     staging = Staging(Path(out))
     try:
-        calibrated = _calibrate(config, robot_spec, staging.path / "calibration", progress)
+        robot_file = staging.path / "as_built.json"
+        robot.to_json(robot_file)
+        calibrated = _calibrate(config, str(robot_file), staging.path / "calibration", progress)
         _log(progress, f"calibration done ({elapsed(t0)})")
         sets = {"nominal": nominal, "calibrated": calibrated, "as_built": robot}
         showcase = config.showcase or config.trajectories[0]
@@ -212,7 +232,7 @@ def reproduce(config: ReproduceConfig, *, robot_spec: str, out: Path,
         _log(progress, f"tracking done ({elapsed(t0)})")
         cells = {name: {label: tip_cell(r) for label, r in row.items()} for name, row in results.items()}
         table = table2_json(cells, units=UNITS)
-        table["settings"] = {**asdict(config), "robot": robot_spec}
+        table["settings"] = {**asdict(config), "robot": robot_spec, "as_built": robot.as_dict()}
         table["stable"] = {name: {label: bool(r.stable) for label, r in row.items()}
                            for name, row in results.items()}
         table["wall_time_s"] = time.perf_counter() - t0
@@ -222,7 +242,7 @@ def reproduce(config: ReproduceConfig, *, robot_spec: str, out: Path,
         staging.discard()
         raise
     print(table2_markdown(cells))
-    print(f"\nresults in {out}/ (table2.md, table2.json, trials.json, calibration/, *.png, "
+    print(f"\nresults in {out}/ (table2.md, table2.json, trials.json, as_built.json, calibration/, *.png, "
           f"reproduce.rrd) — {elapsed(t0)}")
     return table
 

@@ -32,6 +32,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="images averaged per calibration pose (default: 500; quick: 30)")
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds per tracking trial (default: 20; quick: 6)")
+    p.add_argument("--error-scale", type=float, default=None, metavar="K",
+                   help="multiply the as-built robot's departure from nominal by K (default: 1; "
+                        "e.g. 10 for a badly built robot, where calibration matters more)")
     p.add_argument("--solver", choices=("gn", "lm", "trf"), default="gn",
                    help="calibration solver (default: gn, Gauss-Newton with pseudoinverse)")
     p.add_argument("--workers", type=int, default=0, help="processes (default: one per core)")
@@ -42,7 +45,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     overrides = {k: v for k, v in (("poses", args.poses), ("images", args.images),
-                                   ("duration", args.duration)) if v is not None}
+                                   ("duration", args.duration), ("error_scale", args.error_scale))
+                 if v is not None}
     if args.trajectories:
         overrides["trajectories"] = tuple(args.trajectories)
     overrides.update(seed=args.seed, solver=args.solver, workers=args.workers)
