@@ -212,9 +212,15 @@ def reproduce(config: ReproduceConfig, *, robot_spec: str, out: Path,
     t0 = time.perf_counter()
     nominal = DeltaParams.nominal()
     robot = scale_errors(nominal, load_params(robot_spec), config.error_scale)
-    # Fail fast on bad trajectories (unknown name, bad CSV) before minutes of work.
+    # Fail fast on bad trajectories (unknown name, bad CSV, out of reach) before minutes of work.
+    from controller.tracker import TrackerSettings
+    from sim.trajectories import check_trackable
+    from sim.world import WorldConfig
+
+    offset = WorldConfig().true_mount.offset
     for k, name in enumerate(config.trajectories):
-        resolve_trajectory(name, seed=config.seed + k)
+        check_trackable(robot, resolve_trajectory(name, seed=config.seed + k), offset,
+                        standoff=TrackerSettings().distance)
     staging = Staging(Path(out))
     try:
         robot_file = staging.path / "as_built.json"
@@ -237,13 +243,12 @@ def reproduce(config: ReproduceConfig, *, robot_spec: str, out: Path,
                            for name, row in results.items()}
         table["wall_time_s"] = time.perf_counter() - t0
         _write_outputs(staging.path, table, cells, results, robot, showcase, viewer)
-        staging.commit()
+        written = staging.commit()
     except BaseException:
         staging.discard()
         raise
     print(table2_markdown(cells))
-    print(f"\nresults in {out}/ (table2.md, table2.json, trials.json, as_built.json, calibration/, *.png, "
-          f"reproduce.rrd) — {elapsed(t0)}")
+    print(f"\nresults in {out}/: {', '.join(p.name for p in written)} — {elapsed(t0)}")
     return table
 
 

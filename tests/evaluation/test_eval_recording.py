@@ -17,12 +17,14 @@ def synthetic_result(n=240):
     P = fk(robot, q)
     z = np.zeros((n, 3))
     return TrialResult(
-        t=t, q=q, q_ref=q, ball_est_pos=P + [0, 0, 0.56], ball_est_vel=z + 0.3, ball_true_pos=P + [0, 0, 0.56],
+        t=t, q=q, q_ref=q, ball_est_pos=P + [0, 0, 0.56], ball_est_vel=z + 0.3,
+        ball_true_pos=P + [0, 0, 0.56],
         ball_true_vel=z + 0.3, platform_true=P, platform_model=P, ball_cam_meas=z + [0, 0, 0.5],
         feature_error=z, error_vis=z + 0.002, error_true=z + 0.003, v_cmd=z, nis=np.ones(n),
         lost=np.zeros(n, bool), stopped=np.zeros(n, bool), saturated=np.zeros(n, bool),
         windows=np.tile([100, 120, 96, 96], (n, 1)),
-        images=[KeptImage(k, t[k], np.full((96, 96), 80, np.uint8), (100, 120, 96, 96)) for k in range(0, n, 60)],
+        images=[KeptImage(k, t[k], np.full((96, 96), 80, np.uint8), (100, 120, 96, 96))
+                for k in range(0, n, 60)],
     )
 
 
