@@ -44,7 +44,7 @@ class ReproduceError(RobotenisError):
 
 
 #: The standard trajectories of the reproduction (speeds < 1 m/s, as in the paper).
-STANDARD_TRAJECTORIES = ("line", "circle", "figure-eight", "smooth-random", "ping-pong")
+STANDARD_TRAJECTORIES = ("line", "circle", "figure-eight", "smooth-random")
 
 
 @dataclass(frozen=True)
