@@ -23,7 +23,7 @@ from delta.camera import BALL_RADIUS, Camera, CameraMount
 from delta.errors import UnreachablePoseError
 from delta.kinematics import ik
 from delta.params import DeltaParams
-from delta.workspace import reachable, singularity_distance
+from delta.workspace import sample_workspace, singularity_distance
 
 #: Where the ball hangs by default (m, robot frame, z down): on the robot's
 #: axis, below the lower boundary of the workspace (z ~ 1.43 m on the axis),
@@ -133,28 +133,20 @@ def select_poses(
     box = np.array([[ball[0] - mount.offset[0] - half, ball[0] - mount.offset[0] + half],
                     [ball[1] - mount.offset[1] - half, ball[1] - mount.offset[1] + half],
                     [z_lo, z_hi]])
-    kept: list[np.ndarray] = []
-    count = drawn = 0
+    def in_view(cand: np.ndarray) -> np.ndarray:
+        return ball_visible(camera, mount, cand, ball, radius=radius, depth_range=depth_range,
+                            margin_px=margin_px)
+
     lo, hi = distance_range
-    while count < n and drawn < max_draws:
-        cand = rng.uniform(box[:, 0], box[:, 1], size=(4096, 3))
-        drawn += len(cand)
-        cand = cand[ball_visible(camera, mount, cand, ball, radius=radius, depth_range=depth_range,
-                                 margin_px=margin_px)]
-        if len(cand):
-            cand = cand[reachable(nominal, cand)]
-        if len(cand):
-            d = singularity_distance(nominal, cand)
-            cand = cand[(d >= lo) & (d <= hi)]
-        kept.append(cand)
-        count += len(cand)
-    if count < n:
+    try:
+        P = sample_workspace(nominal, rng, n, distance_range=distance_range, box=box,
+                             max_draws=max_draws, accept=in_view, batch=4096)
+    except UnreachablePoseError as exc:
         raise PoseSelectionError(
-            f"only {count} of {n} candidate poses are {lo * 100:g}-{hi * 100:g} cm from a singularity "
-            f"and see the ball at {ball.tolist()} m within {depth_range} m depth after {drawn} draws; "
-            "move the ball, ask for fewer poses or widen the distance range"
-        )
-    P = np.concatenate(kept)[:n]
+            f"no {n} candidate poses are {lo * 100:g}-{hi * 100:g} cm from a singularity and see the "
+            f"ball at {ball.tolist()} m within {depth_range} m depth ({exc}); move the ball, ask for "
+            "fewer poses or widen the distance range"
+        ) from exc
     try:
         q = ik(nominal, P)
     except UnreachablePoseError as exc:  # pragma: no cover - reachable() checked it

@@ -21,6 +21,7 @@ calibration uses to keep poses "5–10 cm from a singularity" (section V.A).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -110,12 +111,22 @@ def sample_workspace(
     distance_range: tuple[float, float] = (0.0, np.inf),
     box: np.ndarray = SAMPLE_BOX,
     max_draws: int = 200_000,
+    accept: Callable[[np.ndarray], np.ndarray] | None = None,
+    batch: int | None = None,
 ) -> np.ndarray:
     """Draw ``n`` reachable points (m), shape (n, 3), uniformly in ``box``.
 
     Points are kept when within the joint limits and their
     :func:`singularity_distance` lies in ``distance_range`` (m) — e.g.
     ``(0.05, 0.10)`` for the paper's calibration poses near the boundary.
+
+    Parameters
+    ----------
+    accept : callable, optional
+        An extra filter applied first: candidates (m, shape (k, 3)) -> bool
+        mask (k,), e.g. "the ball is in view from there".
+    batch : int, optional
+        Candidates drawn per round (default ``max(256, 4 n)``).
 
     Raises
     ------
@@ -130,10 +141,12 @@ def sample_workspace(
     box = np.asarray(box, dtype=float)
     kept: list[np.ndarray] = []
     count, drawn = 0, 0
-    batch = max(256, 4 * n)
+    batch = batch or max(256, 4 * n)
     while count < n and drawn < max_draws:
         cand = rng.uniform(box[:, 0], box[:, 1], size=(batch, 3))
         drawn += batch
+        if accept is not None:
+            cand = cand[accept(cand)]
         cand = cand[reachable(params, cand)]
         if len(cand) == 0:
             continue
@@ -143,7 +156,8 @@ def sample_workspace(
         count += len(cand)
     if count < n:
         raise UnreachablePoseError(
-            f"only {count} of {n} points with singularity distance in [{lo}, {hi}] m found in "
-            f"{drawn} draws; widen distance_range or the sampling box"
+            f"only {count} of {n} points with singularity distance in [{lo}, {hi}] m"
+            f"{' (and accepted by the filter)' if accept is not None else ''} found in {drawn} draws; "
+            "widen distance_range or the sampling box"
         )
     return np.concatenate(kept)[:n]

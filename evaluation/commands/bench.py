@@ -6,17 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from evaluation.commands.common import write_json
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
+from evaluation.commands.common import positive_int, write_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -28,7 +18,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "per frame; medians of --repeat runs on one core (see evaluation.bench). Figures are "
         "noisy on a shared machine: the JSON records the load average.",
     )
-    p.add_argument("--repeat", type=_positive, default=3, metavar="N", help="runs per figure (default 3)")
+    p.add_argument("--repeat", type=positive_int, default=3, metavar="N", help="runs per figure (default 3)")
     p.add_argument("--window", type=int, default=96, metavar="PX",
                    help="window size for the window-mode loop (default 96)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")

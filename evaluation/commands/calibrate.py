@@ -32,17 +32,7 @@ from delta.camera import Camera, CameraMount
 from delta.kinematics import fk, ik
 from delta.params import DeltaParams
 from delta.workspace import sample_workspace
-from evaluation.commands.common import finite_float, load_params
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+from evaluation.commands.common import finite_float, load_params, positive_int
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -56,9 +46,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "to score against (default: none)")
     p.add_argument("--nominal", default="nominal", metavar="FILE.json|nominal",
                    help="the nominal parameters: start of the solver and pose planning (default: nominal)")
-    p.add_argument("--poses", type=_positive, default=300,
+    p.add_argument("--poses", type=positive_int, default=300,
                    help="calibration poses (default: 300, the paper's)")
-    p.add_argument("--images", type=_positive, default=500,
+    p.add_argument("--images", type=positive_int, default=500,
                    help="images averaged per pose (default: 500, the paper's)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
     p.add_argument("--solver", choices=SOLVERS, default="gn",
@@ -73,7 +63,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="output directory (default: calibration_out)")
     p.add_argument("--data", type=Path, default=None, metavar="FILE",
                    help="re-solve this raw data file instead of capturing")
-    p.add_argument("--workers", type=_positive, default=2, help="capture processes (default: 2)")
+    p.add_argument("--workers", type=positive_int, default=2, help="capture processes (default: 2)")
     p.add_argument("--method", choices=("exact", "paper", "naive"), default="exact",
                    help="vision method for the ball (default: exact)")
     p.add_argument("--ball", nargs=3, type=finite_float, metavar=("X", "Y", "Z"), default=None,
@@ -81,7 +71,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--distance-range", nargs=2, type=finite_float, metavar=("LO", "HI"),
                    default=(5.0, 10.0),
                    help="keep poses LO-HI cm from the nearest singularity (default: 5 10, the paper's)")
-    p.add_argument("--heldout", type=_positive, default=200,
+    p.add_argument("--heldout", type=positive_int, default=200,
                    help="held-out poses per group for the accuracy check (default: 200)")
     p.add_argument("--vision", choices=("image", "oracle"), default="image",
                    help="image: measure rendered frames (default); oracle: use the simulator's true "

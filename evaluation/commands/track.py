@@ -23,18 +23,13 @@ import numpy as np
 
 from delta.camera import CAMERA_PERIOD
 from delta.errors import RobotenisError
-from evaluation.commands.common import finite_float, load_params, write_json
+from evaluation.commands.common import finite_float, load_params, positive_float, write_json
 
 
 class TrackCommandError(RobotenisError):
     """Bad options for ``robotenis track`` (output directory, duration)."""
 
 
-def _positive_float(text: str) -> float:
-    v = finite_float(text)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return v
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -54,12 +49,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--trajectory", default="circle", metavar="NAME|FILE.csv",
                    help="built-in trajectory (line, circle, figure-eight, smooth-random, ping-pong) "
                         "or a CSV file t,x,y,z (s, m, robot frame) (default: circle)")
-    p.add_argument("--duration", type=_positive_float, default=10.0, metavar="S",
+    p.add_argument("--duration", type=positive_float, default=10.0, metavar="S",
                    help="simulated seconds (default: 10)")
     p.add_argument("--settle", type=finite_float, default=1.0, metavar="S",
                    help="initial transient left out of the metrics (s, default: 1)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
-    p.add_argument("--gain", type=_positive_float, default=d.gain,
+    p.add_argument("--gain", type=positive_float, default=d.gain,
                    help=f"visual-loop gain lambda (1/s, default: {d.gain:g})")
     p.add_argument("--latency", type=int, default=d.latency_periods, metavar="PERIODS",
                    help=f"capture-to-actuation latency in camera periods (default: {d.latency_periods})")

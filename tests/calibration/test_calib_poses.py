@@ -40,5 +40,5 @@ def test_tour_is_a_permutation_starting_near_the_start():
 
 
 def test_impossible_request_is_refused():
-    with pytest.raises(PoseSelectionError, match="only 0 of 5 candidate poses"):
+    with pytest.raises(PoseSelectionError, match=r"no 5 candidate poses .*only 0 of 5 points"):
         _select(0, n=5, ball=np.array([0.0, 0.0, 5.0]), max_draws=20_000)
