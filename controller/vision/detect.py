@@ -223,27 +223,84 @@ def _coarse_blob(grey: np.ndarray) -> tuple[tuple[int, int, int, int], int, floa
     return (x, y, bw + k, bh + k), polarity, bg, sigma, contours[0], excursion
 
 
-def _profile_variance(seg: np.ndarray, edge: np.ndarray) -> float:
+#: Trapezoid-rule weights of the widest integration window (2 * EDGE_WINDOW_SAMPLES + 2 samples).
+_N_WINDOW = 2 * EDGE_WINDOW_SAMPLES + 2
+
+
+#: Integration half-widths (samples) the edge window can take.
+_WDW_RANGE = range(EDGE_WINDOW_MIN_SAMPLES, EDGE_WINDOW_SAMPLES + 1)
+
+
+def _window_weights() -> np.ndarray:
+    """Weights (float64, shape (_N_WINDOW, n_wdw + 3)) turning a ray's widest window into moments.
+
+    The window's samples are taken *outermost first*. Columns: the
+    trapezoid-rule "ink" (in samples) over the central ``2 wdw + 2`` samples
+    for each ``wdw`` in ``_WDW_RANGE``, then the sums ``sum_i drop_i m_i^p``
+    (p = 0, 1, 2) of the profile's drop per sample (``drop_i = seg_i -
+    seg_(i+1)``, inner samples first) times the power of the drop's position
+    ``m_i`` (px, from the window's innermost sample), rewritten as weights on
+    the samples themselves (summation by parts), so one matrix product gives
+    all of them. The drop columns sum to zero, so a constant level does not
+    change them; the ink columns sum to ``2 wdw + 1``.
+    """
+    w = np.zeros((_N_WINDOW, len(_WDW_RANGE) + 3))
+    for j, wdw in enumerate(_WDW_RANGE):
+        lo = EDGE_WINDOW_SAMPLES - wdw
+        w[lo : lo + 2 * wdw + 2, j] = 1.0
+        w[lo, j] = w[lo + 2 * wdw + 1, j] = 0.5
+    for p in range(3):
+        mp = _WINDOW_MIDS**p
+        w[:-1, len(_WDW_RANGE) + p] += mp
+        w[1:, len(_WDW_RANGE) + p] -= mp
+    out = np.ascontiguousarray(w[::-1])  # outermost sample first, as the profiles are
+    out.setflags(write=False)
+    return out
+
+
+_WEIGHTS = _window_weights()
+
+
+def _profile_variance(moments: np.ndarray, edge: np.ndarray) -> float:
     """Median over rays of the edge spread's variance (px^2) in the integration window.
 
-    ``seg`` holds each ray's normalised profile over its window (rows) and
-    ``edge`` the edge's distance from the window's first sample (px). The
-    spread function is the drop of the profile per sample; its second moment
-    about the edge is the variance of the blur (optics, pixel area, renderer
-    anti-aliasing) plus that of the bilinear sampling.
+    ``moments`` holds each ray's drop sums ``sum drop m^p`` (p = 0, 1, 2,
+    columns; see :func:`_window_weights`) and ``edge`` the edge's distance
+    from the window's first sample (px). The spread function is the drop of
+    the profile per sample; its second moment about the edge is the variance
+    of the blur (optics, pixel area, renderer anti-aliasing) plus that of the
+    bilinear sampling.
     """
-    drop = seg[:, :-1] - seg[:, 1:]
-    mid = _WINDOW_MIDS[None, :] - edge[:, None]
-    var = (drop * mid * mid).sum(axis=1) / np.maximum(drop.sum(axis=1), 1e-6)
+    s0 = moments[:, 0]
+    var = (moments[:, 2] - edge * (2 * moments[:, 1] - edge * s0)) / np.maximum(s0, 1e-6)
     # The step itself spreads over one sample: remove its own variance.
     return max(_median(var) - PROFILE_STEP**2 / 12, 0.0)
 
 
 @lru_cache(maxsize=64)
-def _ray_table(n_rays: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Angles, cosines and sines of ``n_rays`` equally spaced rays."""
+def _ray_table(n_rays: int) -> tuple[np.ndarray, ...]:
+    """Per-ray constants of ``n_rays`` equally spaced rays (all read-only).
+
+    Returns the cosines and sines of the angles t and of 2t (n,) and the
+    sample offsets along each ray in x and y, *outermost first*
+    (``_STEPS[::-1] * cos t``, ``... * sin t``, float32, shape
+    (n, len(_STEPS))): the remap maps are these plus each ray's point on the
+    initial ellipse.
+    """
     t = np.linspace(0.0, 2 * np.pi, n_rays, endpoint=False)
-    return t, np.cos(t), np.sin(t)
+    ct, st, c2, s2 = np.cos(t), np.sin(t), np.cos(2 * t), np.sin(2 * t)
+    off_x = (_STEPS[::-1][None, :] * ct[:, None]).astype(np.float32)
+    off_y = (_STEPS[::-1][None, :] * st[:, None]).astype(np.float32)
+    out = (ct, st, c2, s2, off_x, off_y)
+    for arr in out:
+        arr.setflags(write=False)
+    return out
+
+
+_TRAP_LEVELS = np.zeros((len(_STEPS), 2))
+_TRAP_LEVELS[-4:, 0] = 0.25  # inside: the innermost 4 samples (last, outermost first)
+_TRAP_LEVELS[:4, 1] = 0.25  # outside: the outermost 4
+_LOCAL_KERNEL = np.full(9, 1 / 9)
 
 
 def scan_edges(
@@ -323,60 +380,71 @@ def scan_edges(
     semi_a, semi_b = d1 / 2, d2 / 2
     if n_rays is None:
         n_rays = min(max(int(math.pi * (semi_a + semi_b)), 48), 256)
-    _, ct, st = _ray_table(n_rays)
-    cp, sp = math.cos(phi), math.sin(phi)
-    cu, su = ct * cp + st * sp, st * cp - ct * sp  # cos, sin of (t - phi)
-    q = (cu / semi_a) ** 2 + (su / semi_b) ** 2
-    r_exp = 1.0 / np.sqrt(q)
-    s = r_exp[:, None] + _STEPS[None, :]
-    map_x = (s * ct[:, None] + ecx).astype(np.float32)
-    map_y = (s * st[:, None] + ecy).astype(np.float32)
+    ct, st, c2, s2, off_x, off_y = _ray_table(n_rays)
+    # The initial ellipse in polar form about its centre: r^-2 = (cos(t - phi) / a)^2 +
+    # (sin(t - phi) / b)^2, written with cos 2(t - phi) (one table, fewer array ops).
+    ia2, ib2 = 1.0 / (semi_a * semi_a), 1.0 / (semi_b * semi_b)
+    cos2 = c2 * math.cos(2 * phi) + s2 * math.sin(2 * phi)  # cos 2(t - phi)
+    r_exp = 1.0 / np.sqrt((ia2 + ib2) / 2 + ((ia2 - ib2) / 2) * cos2)
+    # One remap over all rays, samples outermost first (so the outermost
+    # crossing is the *first* one, a contiguous argmax).
+    map_x = off_x + (r_exp * ct + ecx).astype(np.float32)[:, None]
+    map_y = off_y + (r_exp * st + ecy).astype(np.float32)[:, None]
     prof = cv2.remap(patch, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    prof = prof.astype(np.float32) if polarity > 0 else -prof.astype(np.float32)
-    inside = prof[:, :4].sum(axis=1) * 0.25
-    outside = prof[:, -4:].sum(axis=1) * 0.25
+    prof = prof.astype(np.float64)
+    n = prof.shape[1]
+    lv = prof @ _TRAP_LEVELS
+    # Levels with the ball's polarity (+: ball brighter); the normalised
+    # profile (prof - outside) / (inside - outside) does not depend on it.
+    inside, outside = polarity * lv[:, 0], polarity * lv[:, 1]
     contrast = polarity * (fg - bg)
     span = inside - outside
     # Drop rays whose levels are off (specular spot, occluder, neighbour).
     # (inside levels against their neighbours' so that smooth shading passes).
-    ext = np.concatenate([inside[-4:], inside, inside[:4]])
-    local = np.convolve(ext, np.full(9, 1 / 9), mode="valid")
-    good = (np.abs(inside - local) < LEVEL_OUTLIER_FRACTION * contrast) & (
-        np.abs(outside - polarity * bg) < LEVEL_OUTLIER_FRACTION * contrast
-    )
-    # 0 outside .. 1 inside, with each ray's own levels (robust to shading).
-    nrm = (prof - outside[:, None]) / np.maximum(span, 1e-3)[:, None]
-    pos = nrm > 0.5
-    n = pos.shape[1]
-    k = n - 1 - np.argmax(pos[:, ::-1], axis=1)  # outermost sample above the half level
+    local = np.convolve(np.concatenate([inside[-4:], inside, inside[:4]]), _LOCAL_KERNEL, mode="valid")
+    tol = LEVEL_OUTLIER_FRACTION * contrast
+    good = (np.abs(inside - local) < tol) & (np.abs(outside - polarity * bg) < tol) & (span > 0.5 * contrast)
+    # 0 outside .. 1 inside, with each ray's own levels (robust to shading):
+    # the first (outermost) sample above the half level, found on the raw
+    # profile against each ray's half level.
+    span_raw = polarity * np.maximum(span, 1e-3)
+    half_raw = lv[:, 1] + 0.5 * span_raw
+    above = prof > half_raw[:, None] if polarity > 0 else prof < half_raw[:, None]
+    kr = np.argmax(above, axis=1)  # no crossing: 0, which fails the window check below
     wmax = EDGE_WINDOW_SAMPLES
-    good &= (k >= wmax) & (k < n - 1 - wmax) & (span > 0.5 * contrast)
+    good &= (kr > wmax) & (kr < n - wmax)
     rows = np.flatnonzero(good)
-    base = rows * n + k[rows]  # flat index of each crossing
-    flat = nrm.ravel()
+    kr = kr[rows]
+    # The widest window around each crossing (outermost sample first) and
+    # its moments (see _window_weights), normalised afterwards (they are
+    # linear in the profile): 0 outside .. 1 inside, each ray's own levels.
+    seg = prof.ravel()[(rows * n + (kr - (wmax + 1)))[:, None] + _WINDOW_OFFSETS]
+    mom = seg @ _WEIGHTS
+    inv_span = 1.0 / span_raw[rows]
     # The edge is where a sharp step would put the same "ink": the integral of
     # the normalised profile over a window around the crossing (trapezoid
     # rule). Unlike the half-level crossing it has no error that depends on
     # the edge's sub-pixel phase (up to 0.09 px for box-sampled pixels).
     # First over the widest window, to measure the edge's spread...
-    seg = flat[(base - wmax)[:, None] + _WINDOW_OFFSETS[None, :]]
-    ink = PROFILE_STEP * (seg.sum(axis=1) - 0.5 * (seg[:, 0] + seg[:, -1]))
+    out_rows = lv[rows, 1]
+    j_max = len(_WDW_RANGE) - 1
     if blur_variance is None:
-        blur_variance = _profile_variance(seg, ink)
+        ink = PROFILE_STEP * (mom[:, j_max] - (2 * wmax + 1) * out_rows) * inv_span
+        blur_variance = _profile_variance(mom[:, j_max + 1 :] * inv_span[:, None], ink)
     # ...then over +-EDGE_WINDOW_SIGMAS spreads: wide enough to hold all the
     # ink, no wider (every extra sample adds noise).
     wdw = int(min(max(math.ceil(EDGE_WINDOW_SIGMAS * math.sqrt(blur_variance) / PROFILE_STEP),
                       EDGE_WINDOW_MIN_SAMPLES), wmax))
-    if wdw < wmax:
-        seg = flat[(base - wdw)[:, None] + _WINDOW_OFFSETS[None, : 2 * wdw + 2]]
-        ink = PROFILE_STEP * (seg.sum(axis=1) - 0.5 * (seg[:, 0] + seg[:, -1]))
-    r_ink = s[rows, 0] + (k[rows] - wdw) * PROFILE_STEP + ink
+    ink = PROFILE_STEP * (mom[:, wdw - EDGE_WINDOW_MIN_SAMPLES] - (2 * wdw + 1) * out_rows) * inv_span
+    # The window starts (n - 1 - kr) - wdw samples (inwards) from the ray's first sample.
+    rr = r_exp[rows]
+    r_ink = rr + (ink + ((n - 1 - wdw) * PROFILE_STEP - PROFILE_HALF_LENGTH) - PROFILE_STEP * kr)
     # Blur moves a curved edge inwards by var / (2 rho), rho the radius of
     # curvature (of the initial ellipse, at the ray's point): put it back.
-    rr = r_exp[rows]
-    a2, b2 = semi_a * semi_a, semi_b * semi_b
-    rho = (rr * rr * (a2 * su[rows] ** 2 / b2 + b2 * cu[rows] ** 2 / a2)) ** 1.5 / (semi_a * semi_b)
-    r_edge = r_ink + blur_variance / (2 * rho)
+    # rho = (r^2 (a^2 sin^2(t - phi) / b^2 + b^2 cos^2(t - phi) / a^2))^1.5 / (a b).
+    ab, ba = semi_a / semi_b, semi_b / semi_a
+    u = rr * rr * ((ab * ab + ba * ba) / 2 + ((ba * ba - ab * ab) / 2) * cos2[rows])
+    r_edge = r_ink + (0.5 * blur_variance * semi_a * semi_b) / (u * np.sqrt(u))
     pts = np.empty((len(rows), 2))
     pts[:, 0] = r_edge * ct[rows] + (ecx + x0 + offset[0])
     pts[:, 1] = r_edge * st[rows] + (ecy + y0 + offset[1])
