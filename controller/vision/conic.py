@@ -111,11 +111,13 @@ def ellipse_of(conic: np.ndarray) -> Ellipse:
 
 def sampson_distance(conic: np.ndarray, points: np.ndarray) -> np.ndarray:
     """First-order geometric distance (px, signed: negative inside) of points (n, 2) to a conic."""
-    ph = np.column_stack([points, np.ones(len(points))])
-    cp = ph @ conic
-    val = np.sum(cp * ph, axis=1)
-    grad = 2 * np.hypot(cp[:, 0], cp[:, 1])
-    return val / grad
+    return _sampson_h(conic, np.vstack([points.T, np.ones(len(points))]))
+
+
+def _sampson_h(conic: np.ndarray, ph_t: np.ndarray) -> np.ndarray:
+    """:func:`sampson_distance` of homogeneous points given as rows (3, n): few, contiguous array ops."""
+    cp = conic @ ph_t  # (3, n): C x for each point (C symmetric)
+    return (cp * ph_t).sum(axis=0) / (2 * np.hypot(cp[0], cp[1]))
 
 
 def robust_fit(points: np.ndarray, rounds: int = 3) -> ConicFit:
@@ -132,21 +134,26 @@ def robust_fit(points: np.ndarray, rounds: int = 3) -> ConicFit:
         raise BallOccludedError(
             f"only {n} edge points found (needs >= {MIN_INLIERS}): the ball's edge is not visible"
         )
+    ph_t = np.vstack([points.T, np.ones(n)])  # homogeneous points, one per column
     inliers = np.ones(n, dtype=bool)
     conic = fit_conic(points)
-    r = sampson_distance(conic, points)
+    r = _sampson_h(conic, ph_t)
+    ar_all = np.abs(r)
+    n_in = n
     for _ in range(rounds):
-        ar = np.abs(r[inliers])
+        ar = ar_all if n_in == n else ar_all[inliers]
         sigma = 1.4826 * float(np.partition(ar, ar.size // 2)[ar.size // 2])
-        new = np.abs(r) < max(OUTLIER_SIGMAS * sigma, OUTLIER_FLOOR_PX)
-        if new.sum() < MIN_INLIERS:
+        new = ar_all < max(OUTLIER_SIGMAS * sigma, OUTLIER_FLOOR_PX)
+        n_new = int(np.count_nonzero(new))
+        if n_new < MIN_INLIERS:
             raise BallOccludedError(
-                f"only {int(new.sum())} of {n} edge points fit one ellipse: the ball is occluded or not alone"
+                f"only {n_new} of {n} edge points fit one ellipse: the ball is occluded or not alone"
             )
-        if not np.count_nonzero(new != inliers):
+        if n_new == n_in and (n_in == n or not np.count_nonzero(new != inliers)):
             break
-        inliers = new
+        inliers, n_in = new, n_new
         conic = fit_conic(points[inliers])
-        r = sampson_distance(conic, points)
+        r = _sampson_h(conic, ph_t)
+        ar_all = np.abs(r)
     ri = r[inliers]
     return ConicFit(conic=conic, inliers=inliers, rms=float(np.sqrt(ri @ ri / len(ri))))
