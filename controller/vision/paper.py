@@ -92,21 +92,24 @@ def model_2d(xu1: float, xu2: float, radius: float) -> tuple[float, float, int]:
     C = 2 * radius / (x2 - x1)  # eq. (16)
     L = (x1 + x2) / 2 * C
     r2 = radius * radius
+    sqrt, hypot = math.sqrt, math.hypot
     for it in range(1, MAX_ITERATIONS + 1):
+        # (Scalar code, no lists or sorting: this loop is most of the method's time.)
         den = C * C - r2
         disc = L * L * C * C - den * (L * L - r2)
-        root = math.sqrt(max(disc, 0.0))
-        alphas = sorted(((L * C - root) / den, (L * C + root) / den))  # eq. (11)
-        pts = []
-        for alpha, xu in zip(alphas, (x1, x2), strict=True):
-            z = (alpha * L + C) / (alpha * alpha + 1)  # eq. (13)
-            pts.append((xu * z, z))  # eq. (14): X_i = x_ui Z_i
-        (X1, Z1), (X2, Z2) = pts
+        root = sqrt(disc) if disc > 0.0 else 0.0
+        a1, a2 = (L * C - root) / den, (L * C + root) / den  # eq. (11)
+        if a2 < a1:
+            a1, a2 = a2, a1
+        Z1 = (a1 * L + C) / (a1 * a1 + 1)  # eq. (13)
+        Z2 = (a2 * L + C) / (a2 * a2 + 1)
+        X1, X2 = x1 * Z1, x2 * Z2  # eq. (14): X_i = x_ui Z_i
         # eq. (12) for both points: the circle of radius R through them, far side.
         mx, mz = (X1 + X2) / 2, (Z1 + Z2) / 2
         dx, dz = X2 - X1, Z2 - Z1
-        half = math.hypot(dx, dz) / 2
-        h = math.sqrt(max(r2 - half * half, 0.0))
+        half = hypot(dx, dz) / 2
+        hh = r2 - half * half
+        h = sqrt(hh) if hh > 0.0 else 0.0
         nx, nz = -dz / (2 * half), dx / (2 * half)
         if nx * mx + nz * mz < 0:
             nx, nz = -nx, -nz
