@@ -93,6 +93,8 @@ NOISE_SIGMA = 2.5
 TINY_PIXEL_OFFSET = (0.0, 1.0)
 NEAR = 0.01
 FAR = 20.0
+#: Backdrop (px) around a rendered ball box (see InHandCamera._coverage_of_boxes).
+BOX_PAD = 3
 
 
 class RenderError(SimError, ValueError):
@@ -134,15 +136,14 @@ class CameraPose:
 
 
 def _is_rotation(rows: list[list[float]], tol: float = 1e-6) -> bool:
-    """Orthonormal rows (to ``tol``) and determinant +1, in scalar arithmetic."""
-    if not all(math.isfinite(x) for row in rows for x in row):
-        return False
-    for i in range(3):
-        for j in range(i, 3):
-            dot = sum(a * b for a, b in zip(rows[i], rows[j], strict=True))
-            if abs(dot - (1.0 if i == j else 0.0)) > tol:
-                return False
+    """Orthonormal rows (to ``tol``) and determinant +1, in scalar arithmetic (unrolled)."""
     (a, b, c), (d, e, f), (g, h, i) = rows
+    if not all(map(math.isfinite, (a, b, c, d, e, f, g, h, i))):
+        return False
+    if (abs(a * a + b * b + c * c - 1.0) > tol or abs(d * d + e * e + f * f - 1.0) > tol
+            or abs(g * g + h * h + i * i - 1.0) > tol or abs(a * d + b * e + c * f) > tol
+            or abs(a * g + b * h + c * i) > tol or abs(d * g + e * h + f * i) > tol):
+        return False
     return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0
 
 
@@ -251,6 +252,70 @@ def resampling_kernel(camera: Camera, subsamples: int = RESAMPLE_SUBSAMPLES):
 
 #: resampling_kernel results per (camera model, subsamples); Camera is frozen, hence hashable.
 _KERNELS: dict[tuple[Camera, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+#: FootprintIndex per (camera model, subsamples).
+_INDEXES: dict[tuple[Camera, int], FootprintIndex] = {}
+
+
+@dataclass(frozen=True)
+class FootprintIndex:
+    """The resampling footprints in one fixed *global* ideal grid, for cheap window renders.
+
+    The global grid holds every footprint of the sensor: ideal pixel
+    ``(U0 + i, V0 + j)`` is flat index ``j * width + i``. A window render
+    writes its ideal coverage into a zeroed buffer of that grid and gathers
+    all taps with one ``take`` of :attr:`taps` — no per-frame index
+    arithmetic, no clamping (what lies outside the rendered box is zero).
+
+    Attributes
+    ----------
+    U0, V0, width, height : int
+        Global grid origin (ideal px) and size: every footprint, plus
+        :data:`BOX_PAD` px of margin all round.
+    taps : ndarray of intp, shape (9, H, W)
+        Flat global index of each footprint tap, in the order of the weights.
+    rmin, rmax, cmin, cmax : ndarray of int32, shape (height, width)
+        Per footprint origin (top-left tap, global grid): the extreme sensor
+        rows / columns of the pixels with that origin (rmin > rmax if none).
+    monotone : bool
+        Footprint origins never decrease along a sensor row (u) nor down a
+        column (v): the extremes over a sensor rectangle then lie on its edges.
+    """
+
+    U0: int
+    V0: int
+    width: int
+    height: int
+    taps: np.ndarray
+    rmin: np.ndarray
+    rmax: np.ndarray
+    cmin: np.ndarray
+    cmax: np.ndarray
+    monotone: bool
+
+    @classmethod
+    def build(cls, iu: np.ndarray, iv: np.ndarray) -> FootprintIndex:
+        """From the footprint origins of :func:`resampling_kernel` (shape (H, W) each)."""
+        # BOX_PAD px of margin all round: a rendered box's padding always fits.
+        U0, V0 = int(iu.min()) - BOX_PAD, int(iv.min()) - BOX_PAD
+        width = int(iu.max()) + 3 + BOX_PAD - U0
+        height = int(iv.max()) + 3 + BOX_PAD - V0
+        origin = (iv - V0) * width + (iu - U0)
+        offsets = np.array([dv * width + du for dv in range(3) for du in range(3)])
+        taps = origin[None] + offsets[:, None, None]
+        rows, cols = np.indices(iu.shape, dtype=np.int32)
+        n = width * height
+        big = np.iinfo(np.int32).max
+        rmin, cmin = np.full(n, big, np.int32), np.full(n, big, np.int32)
+        rmax, cmax = np.full(n, -1, np.int32), np.full(n, -1, np.int32)
+        flat = origin.ravel()
+        np.minimum.at(rmin, flat, rows.ravel())
+        np.maximum.at(rmax, flat, rows.ravel())
+        np.minimum.at(cmin, flat, cols.ravel())
+        np.maximum.at(cmax, flat, cols.ravel())
+        monotone = bool(np.all(np.diff(iu, axis=1) >= 0) and np.all(np.diff(iv, axis=0) >= 0))
+        shape = (height, width)
+        return cls(U0, V0, width, height, taps, rmin.reshape(shape), rmax.reshape(shape),
+                   cmin.reshape(shape), cmax.reshape(shape), monotone)
 
 
 class InHandCamera:
@@ -297,6 +362,15 @@ class InHandCamera:
         if key not in _KERNELS:
             _KERNELS[key] = resampling_kernel(camera, int(resample_subsamples))
         self._iu, self._iv, self._weights = _KERNELS[key]
+        if key not in _INDEXES:
+            _INDEXES[key] = FootprintIndex.build(self._iu, self._iv)
+        self._index = _INDEXES[key]
+        # The global ideal grid of the window renders; all zero between renders.
+        self._grid = np.zeros((self._index.height, self._index.width), dtype=np.float32)
+        self._xs = (np.arange(self._index.U0, self._index.U0 + self._index.width, dtype=float)
+                    - camera.cx) / camera.fx
+        self._ys = (np.arange(self._index.V0, self._index.V0 + self._index.height, dtype=float)
+                    - camera.cy) / camera.fy
         # Noise tables (see _sensor) and the body census behind _only_balls.
         self._bg32 = np.float32(self.background)
         p = (np.arange(_NOISE_LEVELS) + 0.5) / _NOISE_LEVELS
@@ -435,8 +509,13 @@ class InHandCamera:
         draw = rng.integers(0, _NOISE_LEVELS, size=shape, dtype=np.uint16)
         out = self._noisy_backdrop.take(draw)
         if sub is not None:
-            noise = self._noise.take(draw[sub])
-            out[sub] = np.clip(((gain * coverage + self._bg32) + noise) + np.float32(0.5), 0, 255)
+            # In place, in the order ((gain c + bg) + noise) + 1/2 of the backdrop table.
+            grey = self._noise.take(draw[sub])
+            grey += np.multiply(coverage, gain, dtype=np.float32) + self._bg32
+            grey += np.float32(0.5)
+            np.minimum(grey, np.float32(255), out=grey)
+            np.maximum(grey, np.float32(0), out=grey)
+            out[sub] = grey
         return out
 
     def _only_balls(self) -> bool:
@@ -458,9 +537,7 @@ class InHandCamera:
         self.check_window(window)
         rows = slice(window.v0, window.v0 + window.height)
         cols = slice(window.u0, window.u0 + window.width)
-        iu, iv = self._iu[rows, cols], self._iv[rows, cols]
-        U0, V0 = int(iu.min()), int(iv.min())
-        Wr, Hr = int(iu.max()) - U0 + 3, int(iv.max()) - V0 + 3
+        U0, V0, Wr, Hr = self._ideal_region(window)
         view = view_matrix(pose)
         centres = [ball.position() for ball in self.balls]
         try:
@@ -486,6 +563,7 @@ class InHandCamera:
                 restore(ball, c)
         # Only sensor pixels whose footprint touches a drawn ideal pixel can be
         # non-zero: resample just their bounding box.
+        iu, iv = self._iu[rows, cols], self._iv[rows, cols]
         drawn_rows = np.flatnonzero(ideal.any(axis=1))
         if drawn_rows.size == 0:
             return None, None
@@ -500,13 +578,29 @@ class InHandCamera:
         weights = self._weights[:, rows, cols][:, sub[0], sub[1]]
         return sub, _resample(ideal.ravel(), Wr, taps, weights)
 
+    def _ideal_region(self, window: Window) -> tuple[int, int, int, int]:
+        """``(U0, V0, width, height)``: the ideal pixels the footprints of ``window`` cover."""
+        r0, r1 = window.v0, window.v0 + window.height
+        c0, c1 = window.u0, window.u0 + window.width
+        iu, iv = self._iu, self._iv
+        if self._index.monotone:
+            # Origins grow along rows and columns: the extremes lie on the edges.
+            U0, U1 = int(iu[r0:r1, c0].min()), int(iu[r0:r1, c1 - 1].max())
+            V0, V1 = int(iv[r0, c0:c1].min()), int(iv[r1 - 1, c0:c1].max())
+        else:
+            U0, U1 = int(iu[r0:r1, c0:c1].min()), int(iu[r0:r1, c0:c1].max())
+            V0, V1 = int(iv[r0:r1, c0:c1].min()), int(iv[r0:r1, c0:c1].max())
+        return U0, V0, U1 - U0 + 3, V1 - V0 + 3
+
     def _coverage_of_boxes(self, view, window: Window, region, boxes, c_cams, drawn):
         """:meth:`_coverage` when the client holds only the balls: render their boxes alone.
 
         The tiny renderer pays per pixel and most of a frame is backdrop, so
         only the union box of the balls' rims (clipped to the window's ideal
-        region) is rendered, padded with backdrop. Sensor pixels whose
-        footprint misses the box are exactly backdrop.
+        region) is rendered, with :data:`BOX_PAD` px of backdrop around it, into
+        the zeroed global ideal grid (:class:`FootprintIndex`); one ``take`` of
+        the precomputed taps resamples the sensor rectangle that can see it.
+        Sensor pixels whose footprint misses the box are exactly backdrop.
         """
         U0, V0, Wr, Hr = region
         u0 = max(U0, min(b[0] for b in boxes))
@@ -515,80 +609,50 @@ class InHandCamera:
         v1 = min(V0 + Hr - 1, max(b[3] for b in boxes))
         if u0 > u1 or v0 > v1:
             return None, None
-        # 3 px of backdrop around the box: footprints of the hit pixels stay inside,
-        # and those of the non-hit pixels in the hits' bounding rectangle are
-        # clamped onto the padding (all zeros) below.
-        pad = 3
-        ideal = np.zeros((v1 - v0 + 1 + 2 * pad, u1 - u0 + 1 + 2 * pad), dtype=np.float32)
-        ideal[pad:-pad, pad:-pad] = self._render_ideal(view, u0, v0, u1 - u0 + 1, v1 - v0 + 1)
-        A0, B0 = u0 - pad, v0 - pad  # global ideal coordinates of ideal[0, 0]
-        for ball, cc, geometry in zip(self.balls, c_cams, drawn, strict=True):
-            self._fill_hole(ideal, A0, B0, cc, ball.radius, geometry)
-        sub = self._sensor_rect(window, u0, u1, v0, v1)
-        if sub is None:
-            return None, None
-        rows = slice(window.v0 + sub[0].start, window.v0 + sub[0].stop)
-        cols = slice(window.u0 + sub[1].start, window.u0 + sub[1].stop)
-        h, w = ideal.shape
-        iv = np.clip(self._iv[rows, cols] - B0, 0, h - 3)
-        iu = np.clip(self._iu[rows, cols] - A0, 0, w - 3)
-        return sub, _resample(ideal.ravel(), w, iv * w + iu, self._weights[:, rows, cols])
+        index, grid, pad = self._index, self._grid, BOX_PAD
+        # Grid rows / columns of the padded box (the grid's margin holds the padding).
+        gr, gc = v0 - index.V0, u0 - index.U0
+        h, w = v1 - v0 + 1, u1 - u0 + 1
+        padded = grid[gr - pad:gr + h + pad, gc - pad:gc + w + pad]
+        try:
+            grid[gr:gr + h, gc:gc + w] = self._render_ideal(view, u0, v0, w, h)
+            for ball, cc, geometry in zip(self.balls, c_cams, drawn, strict=True):
+                self._fill_hole(padded, u0 - pad, v0 - pad, cc, ball.radius, geometry)
+            sub = self._sensor_rect(window, u0, u1, v0, v1)
+            if sub is None:
+                return None, None
+            rows = slice(window.v0 + sub[0].start, window.v0 + sub[0].stop)
+            cols = slice(window.u0 + sub[1].start, window.u0 + sub[1].stop)
+            taps = grid.ravel().take(index.taps[:, rows, cols])
+            return sub, np.einsum("k...,k...->...", taps, self._weights[:, rows, cols])
+        finally:
+            padded[...] = 0.0
 
     def _sensor_rect(self, window: Window, u0: int, u1: int, v0: int, v1: int):
-        """Window slices of the sensor pixels whose 3x3 footprint meets ideal box [u0, u1] x [v0, v1].
+        """Window slices of a sensor rectangle holding every pixel whose footprint meets [u0, u1] x [v0, v1].
 
-        A candidate rectangle comes from distorting the outline of the box of
-        footprint origins (corners and edge midpoints: the distortion bends an
-        edge this short by < 1 px; 3 px of margin), then the exact test runs
-        inside it; if the hits reach the candidate's edge the whole window is
-        tested instead, so the result is exact either way.
+        The bounding rectangle, over the whole sensor, of the pixels whose
+        footprint origin lies in ``[u0 - 2, u1] x [v0 - 2, v1]`` (a 3x3
+        footprint meets the box exactly then; table lookups of
+        :class:`FootprintIndex`), clipped to the window: it may hold a few
+        pixels that miss the box, which resample to exactly 0. None if empty.
         """
-        lo_u, lo_v, hi_u, hi_v = u0 - 2.0, v0 - 2.0, float(u1), float(v1)
-        mid_u, mid_v = (lo_u + hi_u) / 2, (lo_v + hi_v) / 2
-        pts = [self._distort(u, v) for u, v in (
-            (lo_u, lo_v), (mid_u, lo_v), (hi_u, lo_v), (hi_u, mid_v),
-            (hi_u, hi_v), (mid_u, hi_v), (lo_u, hi_v), (lo_u, mid_v))]
-        margin = 3
-        c0 = max(window.u0, math.floor(min(p[0] for p in pts)) - margin)
-        c1 = min(window.u0 + window.width - 1, math.ceil(max(p[0] for p in pts)) + margin)
-        r0 = max(window.v0, math.floor(min(p[1] for p in pts)) - margin)
-        r1 = min(window.v0 + window.height - 1, math.ceil(max(p[1] for p in pts)) + margin)
-        sub, touches = self._hits(window, u0, u1, v0, v1, c0, c1, r0, r1)
-        if sub is None or touches:  # the candidate was too small: test the whole window
-            sub, _ = self._hits(window, u0, u1, v0, v1, window.u0, window.u0 + window.width - 1,
-                                window.v0, window.v0 + window.height - 1)
-        return sub
-
-    def _distort(self, u: float, v: float) -> tuple[float, float]:
-        """Ideal pixel -> distorted pixel for one point, in scalar arithmetic (Brown model)."""
-        cam = self.camera
-        x, y = (u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy
-        r2 = x * x + y * y
-        radial = 1 + r2 * (cam.k1 + r2 * (cam.k2 + r2 * cam.k3))
-        xd = x * radial + 2 * cam.p1 * x * y + cam.p2 * (r2 + 2 * x * x)
-        yd = y * radial + cam.p1 * (r2 + 2 * y * y) + 2 * cam.p2 * x * y
-        return cam.fx * xd + cam.cx, cam.fy * yd + cam.cy
-
-    def _hits(self, window: Window, u0: int, u1: int, v0: int, v1: int,
-              c0: int, c1: int, r0: int, r1: int):
-        """Exact footprint test inside sensor rectangle [c0, c1] x [r0, r1].
-
-        Returns the window slices of the hits' bounding rectangle (or None) and
-        whether the hits reach an edge of the rectangle inside the window.
-        """
-        if c0 > c1 or r0 > r1:
-            return None, True
-        iu = self._iu[r0:r1 + 1, c0:c1 + 1]
-        iv = self._iv[r0:r1 + 1, c0:c1 + 1]
-        hit = (iu <= u1) & (iu + 2 >= u0) & (iv <= v1) & (iv + 2 >= v0)
-        hr, hc = np.flatnonzero(hit.any(axis=1)), np.flatnonzero(hit.any(axis=0))
-        if hr.size == 0:
-            return None, True
-        touches = bool((hr[0] == 0 and r0 > window.v0) or (hc[0] == 0 and c0 > window.u0)
-                       or (hr[-1] == r1 - r0 and r1 < window.v0 + window.height - 1)
-                       or (hc[-1] == c1 - c0 and c1 < window.u0 + window.width - 1))
-        return (slice(r0 - window.v0 + hr[0], r0 - window.v0 + hr[-1] + 1),
-                slice(c0 - window.u0 + hc[0], c0 - window.u0 + hc[-1] + 1)), touches
+        index = self._index
+        a0, a1 = max(0, u0 - 2 - index.U0), min(index.width - 1, u1 - index.U0)
+        b0, b1 = max(0, v0 - 2 - index.V0), min(index.height - 1, v1 - index.V0)
+        if a0 > a1 or b0 > b1:
+            return None
+        r1 = int(index.rmax[b0:b1 + 1, a0:a1 + 1].max())
+        if r1 < 0:
+            return None
+        r0 = int(index.rmin[b0:b1 + 1, a0:a1 + 1].min())
+        c0 = int(index.cmin[b0:b1 + 1, a0:a1 + 1].min())
+        c1 = int(index.cmax[b0:b1 + 1, a0:a1 + 1].max())
+        r0, r1 = max(r0, window.v0), min(r1, window.v0 + window.height - 1)
+        c0, c1 = max(c0, window.u0), min(c1, window.u0 + window.width - 1)
+        if r0 > r1 or c0 > c1:
+            return None
+        return (slice(r0 - window.v0, r1 - window.v0 + 1), slice(c0 - window.u0, c1 - window.u0 + 1))
 
     def _render_ideal(self, view: list[float], u0: int, v0: int, w: int, h: int, s: int = 1) -> np.ndarray:
         """Coverage (float32, (h, w)) of ideal pixels u0.., v0.. rendered at s x and box-averaged."""
@@ -638,7 +702,7 @@ class InHandCamera:
         f0 = f + b0 * X0 + b1 * Y0
         if f0 >= 0:
             return None
-        hx, hy = np.sqrt(-f0 * a11 / det), np.sqrt(-f0 * a00 / det)
+        hx, hy = math.sqrt(-f0 * a11 / det), math.sqrt(-f0 * a00 / det)
         cam = self.camera
         box = (cam.fx * (X0 - hx) + cam.cx, cam.fx * (X0 + hx) + cam.cx,
                cam.fy * (Y0 - hy) + cam.cy, cam.fy * (Y0 + hy) + cam.cy)
@@ -651,8 +715,8 @@ class InHandCamera:
             return None
         u_lo, u_hi, v_lo, v_hi = image[1]
         # One pixel of margin for the rasteriser's sampling of the polygon edge.
-        return (int(np.floor(u_lo)) - 1, int(np.ceil(u_hi)) + 1,
-                int(np.floor(v_lo)) - 1, int(np.ceil(v_hi)) + 1)
+        return (math.floor(u_lo) - 1, math.ceil(u_hi) + 1,
+                math.floor(v_lo) - 1, math.ceil(v_hi) + 1)
 
     def _fill_hole(
         self, ideal: np.ndarray, U0: int, V0: int, c_cam: np.ndarray, R: float,
@@ -669,17 +733,31 @@ class InHandCamera:
             return  # not entirely in front: no elliptic image (documented limitation)
         (a00, a01, a11, b0, b1, f), (u_lo, u_hi, v_lo, v_hi) = image
         h, w = ideal.shape
-        iu0, iu1 = max(U0, int(np.ceil(u_lo))), min(U0 + w - 1, int(np.floor(u_hi)))
-        iv0, iv1 = max(V0, int(np.ceil(v_lo))), min(V0 + h - 1, int(np.floor(v_hi)))
+        iu0, iu1 = max(U0, math.ceil(u_lo)), min(U0 + w - 1, math.floor(u_hi))
+        iv0, iv1 = max(V0, math.ceil(v_lo)), min(V0 + h - 1, math.floor(v_hi))
         if iu0 > iu1 or iv0 > iv1:
             return
-        cam = self.camera
-        x = (np.arange(iu0, iu1 + 1, dtype=float) - cam.cx) / cam.fx
-        y = (np.arange(iv0, iv1 + 1, dtype=float) - cam.cy) / cam.fy
-        q = ((a11 * y + 2 * b1) * y + f)[:, None] + ((a00 * x + 2 * b0) * x)[None, :]
-        q += np.outer(2 * a01 * y, x)
+        x = self._normalised(iu0, iu1, 0)
+        y = self._normalised(iv0, iv1, 1)
+        q = np.add.outer((a11 * y + 2 * b1) * y + f, (a00 * x + 2 * b0) * x)
+        q += np.multiply.outer(2 * a01 * y, x)
         block = ideal[iv0 - V0:iv1 - V0 + 1, iu0 - U0:iu1 - U0 + 1]
-        block[(q < 0) & (block == 0)] = 1.0
+        inside = q < 0
+        inside &= block == 0
+        block[inside] = 1.0
+
+    def _normalised(self, i0: int, i1: int, axis: int) -> np.ndarray:
+        """Normalised image coordinates ``(i - c) / f`` of ideal pixels i0..i1 along u (0) or v (1).
+
+        Slices of per-camera tables over the global ideal grid (the same
+        numbers as computing them afresh).
+        """
+        origin, table = ((self._index.U0, self._xs) if axis == 0 else (self._index.V0, self._ys))
+        if origin <= i0 and i1 - origin < table.size:
+            return table[i0 - origin:i1 - origin + 1]
+        cam = self.camera
+        c, f = (cam.cx, cam.fx) if axis == 0 else (cam.cy, cam.fy)
+        return (np.arange(i0, i1 + 1, dtype=float) - c) / f
 
 
 def _resample(flat: np.ndarray, width: int, taps: np.ndarray, weights: np.ndarray) -> np.ndarray:
