@@ -495,10 +495,11 @@ class InHandCamera:
     def _sensor(self, shape, sub, coverage, rng: np.random.Generator | None) -> np.ndarray:
         """Grey levels: backdrop everywhere, ``coverage`` mapped into ``sub``; noise; uint8.
 
-        Read noise comes from one uniform 16-bit draw per pixel looked up in a
-        table of Gaussian quantiles (65536 levels, tails cut at 4.3 sigma):
-        5x cheaper than normal variates, and the backdrop's noisy grey levels
-        are themselves a table lookup. Rounding is half up, as an ADC's.
+        Read noise comes from one uniform 16-bit draw per pixel
+        (:func:`_uniform_u16`) looked up in a table of Gaussian quantiles
+        (65536 levels, tails cut at 4.3 sigma): 5x cheaper than normal
+        variates, and the backdrop's noisy grey levels are themselves a table
+        lookup. Rounding is half up, as an ADC's.
         """
         gain = np.float32(self.ball_level - self.background)
         if rng is None or self.noise_sigma == 0:
@@ -506,7 +507,7 @@ class InHandCamera:
             if sub is not None:
                 out[sub] = np.clip((gain * coverage + self._bg32) + np.float32(0.5), 0, 255)
             return out
-        draw = rng.integers(0, _NOISE_LEVELS, size=shape, dtype=np.uint16)
+        draw = _uniform_u16(rng, shape)
         out = self._noisy_backdrop.take(draw)
         if sub is not None:
             # In place, in the order ((gain c + bg) + noise) + 1/2 of the backdrop table.
@@ -758,6 +759,19 @@ class InHandCamera:
         cam = self.camera
         c, f = (cam.cx, cam.fx) if axis == 0 else (cam.cy, cam.fy)
         return (np.arange(i0, i1 + 1, dtype=float) - c) / f
+
+
+def _uniform_u16(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    """Independent uniform 16-bit integers (0..65535), ``shape``, from ``rng``'s bit generator.
+
+    Each raw 64-bit output of the bit generator holds four uniform 16-bit
+    words: 2.5x cheaper than ``rng.integers(0, 65536, dtype=np.uint16)``
+    (which draws and masks 32 bits per value), the same distribution (words
+    split in the machine's byte order: reproducible on one platform).
+    """
+    n = math.prod(shape)
+    words = rng.bit_generator.random_raw((n + 3) // 4)
+    return words.view(np.uint16)[:n].reshape(shape)
 
 
 def _resample(flat: np.ndarray, width: int, taps: np.ndarray, weights: np.ndarray) -> np.ndarray:

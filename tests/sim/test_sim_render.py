@@ -209,6 +209,26 @@ def test_noise_is_seeded_and_has_stated_sigma(renderer):
     assert np.mean(a.astype(float)) == pytest.approx(renderer.background, abs=0.1)
 
 
+def test_noise_draws_are_uniform_16_bit_words():
+    # _uniform_u16 splits raw 64-bit outputs into four 16-bit words: they must
+    # be uniform on 0..65535 and independent of their position in the word.
+    from sim.render import _uniform_u16
+
+    draw = _uniform_u16(np.random.default_rng(7), (401, 301))  # odd count: a partial word
+    assert draw.dtype == np.uint16 and draw.shape == (401, 301)
+    np.testing.assert_array_equal(draw, _uniform_u16(np.random.default_rng(7), (401, 301)))
+    flat = draw.ravel()[: (draw.size // 4) * 4].astype(float)
+    for lane in range(4):  # each word position: mean 32767.5, sd 18918.6
+        x = flat[lane::4]  # 30k samples: the mean is known to +-109 (1 sigma)
+        assert abs(x.mean() - 32767.5) < 5 * 18918.6 / np.sqrt(x.size)
+        assert x.std() == pytest.approx(65536 / np.sqrt(12), rel=0.01)
+    # High byte: 256 equally likely bins; chi-square with 255 dof (mean 255,
+    # sd 22.6) stays far below 400 for a uniform source.
+    counts = np.bincount(flat.astype(np.int64) >> 8, minlength=256)
+    expected = flat.size / 256
+    assert ((counts - expected) ** 2 / expected).sum() < 400
+
+
 # ------------------------------------------------------------------ bad input
 def test_window_off_sensor_is_refused(renderer):
     for w in (Window(600, 0, 96, 96), Window(-1, 0, 10, 10), Window(0, 400, 96, 96)):
