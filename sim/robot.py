@@ -139,6 +139,7 @@ class DeltaMechanism:
         self.spec = spec
         self._u = radial(params)
         self._k = np.cross(self._u, _Z)  # joint axes, row i is leg i
+        self._drive_args = None
         self._build()
         self.reset(theta)
 
@@ -311,13 +312,15 @@ class DeltaMechanism:
 
     def drive(self, theta_ref: list[float], theta_dot_ref: list[float]) -> None:
         """Set the three drives' position/velocity targets (rad, rad/s) for the next steps."""
-        s = self.spec
-        pb.setJointMotorControlArray(
-            self.robot, self.arm_joints, pb.POSITION_CONTROL,
-            targetPositions=theta_ref, targetVelocities=theta_dot_ref,
-            forces=[s.max_torque] * 3, positionGains=[s.position_gain] * 3,
-            velocityGains=[s.velocity_gain] * 3, physicsClientId=self.client,
-        )
+        # Called at every physics step: the constant arguments are built once.
+        if self._drive_args is None:
+            s = self.spec
+            self._drive_args = ([s.max_torque] * 3, [s.position_gain] * 3, [s.velocity_gain] * 3)
+        forces, kp, kd = self._drive_args
+        pb.setJointMotorControlArray(self.robot, self.arm_joints, pb.POSITION_CONTROL,
+                                     targetPositions=theta_ref, targetVelocities=theta_dot_ref,
+                                     forces=forces, positionGains=kp, velocityGains=kd,
+                                     physicsClientId=self.client)
 
 
 def configure_physics(client: int, time_step: float, solver_iterations: int = 50,

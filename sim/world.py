@@ -163,10 +163,11 @@ class BoundaryGuard:
             for i in range(3)
         ]
 
-    def margin(self, theta: np.ndarray) -> float:
-        """Smallest per-leg boundary margin (m) at geometric angles ``theta``; -inf if no assembly."""
+    def margin(self, theta) -> float:
+        """Smallest per-leg boundary margin (m) at geometric angles ``theta`` (3); -inf if no assembly."""
         c = []
-        for (a, _b, h, H, cp, sp), th in zip(self._legs, theta.tolist(), strict=True):
+        theta = theta.tolist() if isinstance(theta, np.ndarray) else theta
+        for (a, _b, h, H, cp, sp), th in zip(self._legs, theta, strict=True):
             r = H + a * math.cos(th) - h
             c.append((r * cp, r * sp, a * math.sin(th)))
         b = [leg[1] for leg in self._legs]
@@ -239,6 +240,7 @@ class World:
         try:
             configure_physics(self.client, cfg.time_step, solver=cfg.solver)
             self._theta0 = cfg.params.theta0
+            self._th0 = [float(v) for v in self._theta0]
             theta_home = ik(cfg.params, np.asarray(cfg.home, float)) + self._theta0
             self.mechanism = DeltaMechanism(self.client, cfg.params, cfg.mechanism, theta_home)
             self._true_mount = cfg.true_mount
@@ -335,17 +337,21 @@ class World:
         qd = np.zeros(3) if qd_ref is None else np.asarray(qd_ref, dtype=float)
         if q.shape != (3,) or qd.shape != (3,):
             raise SimError(f"q_ref and qd_ref must have shape (3,), got {q.shape} and {qd.shape}")
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        ql, qdl = q.tolist(), qd.tolist()
+        if not all(map(math.isfinite, ql + qdl)):
             raise SimError(f"joint command must be finite, got q_ref={q.tolist()}, qd_ref={qd.tolist()}")
         # A reference with no assembly, or at the stretched/folded boundary,
         # would tear the closed chain apart: refuse it (now and one frame ahead
         # on the ramp) instead of flailing.
         lo, hi = JOINT_LIMITS
         for ahead in (0.0, CAMERA_PERIOD):
-            theta = np.clip(q + qd * ahead + self._theta0, lo, hi)
+            # Scalar arithmetic (this runs every frame): the same numbers as
+            # np.clip(q + qd * ahead + theta0, lo, hi).
+            theta = [min(max(a + b * ahead + o, lo), hi)
+                     for a, b, o in zip(ql, qdl, self._th0, strict=True)]
             margin = self._guard.margin(theta)
             if not margin >= MIN_BOUNDARY_MARGIN:
-                q_at = theta - self._theta0
+                q_at = np.array(theta) - self._theta0
                 where = ("outside" if margin < 0 else f"within {margin * 1e3:.1f} mm of")
                 raise UnreachableTrajectoryError(
                     f"joint reference q = {np.round(q_at, 5).tolist()} rad at t = "
@@ -354,41 +360,56 @@ class World:
                     f"{MIN_BOUNDARY_MARGIN * 1e3:.0f} mm inside the workspace",
                     self.t + ahead, tuple(q_at.tolist()),
                 )
-        self._cmd_q = q.tolist()
-        self._cmd_qd = qd.tolist()
+        self._cmd_q = ql
+        self._cmd_qd = qdl
         self._cmd_step = self._steps
 
     def advance(self, n_steps: int) -> None:
         """Step the physics ``n_steps`` times with the servo following the joint ramp."""
         cfg = self.config
         dt = cfg.time_step
-        vmax_step = cfg.mechanism.max_velocity * dt
+        vmax = cfg.mechanism.max_velocity * dt
         lo, hi = JOINT_LIMITS
-        th0 = self._theta0.tolist()
         ref = self._theta_ref
-        cq, cqd = self._cmd_q, self._cmd_qd
-        drive, step = self.mechanism.drive, pb.stepSimulation
-        client = self.client
-        for _ in range(n_steps):
-            self._steps += 1
-            elapsed = (self._steps - self._cmd_step) * dt
-            target, rate = [0.0] * 3, [0.0] * 3
-            for i in range(3):
-                want = cq[i] + cqd[i] * elapsed + th0[i]
-                if want < lo or want > hi:
-                    want = lo if want < lo else hi
-                    self._limit_hits += 1
-                move = want - ref[i]
-                if move > vmax_step:
-                    move = vmax_step
-                elif move < -vmax_step:
-                    move = -vmax_step
-                ref[i] += move
-                rate[i] = move / dt
-                target[i] = ref[i]
-            drive(target, rate)
-            step(physicsClientId=client)
+        drive, step, client = self.mechanism.drive, pb.stepSimulation, self.client
+        start = self._cmd_step
+        # The three joints' ramps (rad, rad/s, rad), unrolled: this loop runs at 1 kHz.
+        (q0, q1, q2), (v0, v1, v2), (o0, o1, o2) = self._cmd_q, self._cmd_qd, self._th0
+        r0, r1, r2 = ref
+        steps = self._steps
+        try:
+            for _ in range(n_steps):
+                steps += 1
+                elapsed = (steps - start) * dt
+                w0, w1, w2 = q0 + v0 * elapsed + o0, q1 + v1 * elapsed + o1, q2 + v2 * elapsed + o2
+                if not (lo <= w0 <= hi and lo <= w1 <= hi and lo <= w2 <= hi):
+                    w0, w1, w2 = self._clamp_to_limits(w0, w1, w2)
+                # Rate limit: the reference moves at most vmax per step.
+                m0, m1, m2 = w0 - r0, w1 - r1, w2 - r2
+                if not (-vmax <= m0 <= vmax and -vmax <= m1 <= vmax and -vmax <= m2 <= vmax):
+                    m0 = vmax if m0 > vmax else -vmax if m0 < -vmax else m0
+                    m1 = vmax if m1 > vmax else -vmax if m1 < -vmax else m1
+                    m2 = vmax if m2 > vmax else -vmax if m2 < -vmax else m2
+                r0 += m0
+                r1 += m1
+                r2 += m2
+                drive([r0, r1, r2], [m0 / dt, m1 / dt, m2 / dt])
+                step(physicsClientId=client)
+        finally:
+            self._steps = steps
+            ref[:] = (r0, r1, r2)
         self._check_intact()
+
+    def _clamp_to_limits(self, *want: float) -> tuple[float, ...]:
+        """Joint references clamped to the joint limits; counts each clamp in ``limit_hits``."""
+        lo, hi = JOINT_LIMITS
+        out = []
+        for w in want:
+            if w < lo or w > hi:
+                w = lo if w < lo else hi
+                self._limit_hits += 1
+            out.append(w)
+        return tuple(out)
 
     def _check_intact(self) -> None:
         _, orn = pb.getBasePositionAndOrientation(self.mechanism.platform, physicsClientId=self.client)
