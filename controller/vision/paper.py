@@ -77,8 +77,15 @@ class PaperResult:
     correction_iterations: int
 
 
-def model_2d(xu1: float, xu2: float, radius: float) -> tuple[float, float, int]:
+def model_2d(
+    xu1: float, xu2: float, radius: float, start: tuple[float, float] | None = None
+) -> tuple[float, float, int]:
     """Centre (L_B, C_B) (m) of the circle of radius R tangent to ``X = x_ui Z`` (eqs. 9-16).
+
+    ``start``: the (L_B, C_B) to iterate from; None uses eq. (16). The fixed
+    point does not depend on it (the iteration stops when old and new agree
+    to ``MODEL_TOL``); the ellipse correction passes its previous solution,
+    which is already within ~1e-4 of the new one (fewer iterations).
 
     Returns
     -------
@@ -89,8 +96,11 @@ def model_2d(xu1: float, xu2: float, radius: float) -> tuple[float, float, int]:
     x1, x2 = min(xu1, xu2), max(xu1, xu2)
     if not x2 - x1 > 0:
         raise BallOccludedError("the two silhouette points coincide: no 2-D model")
-    C = 2 * radius / (x2 - x1)  # eq. (16)
-    L = (x1 + x2) / 2 * C
+    if start is None:
+        C = 2 * radius / (x2 - x1)  # eq. (16)
+        L = (x1 + x2) / 2 * C
+    else:
+        L, C = start
     r2 = radius * radius
     sqrt, hypot = math.sqrt, math.hypot
     for it in range(1, MAX_ITERATIONS + 1):
@@ -173,6 +183,10 @@ def measure_paper(cone: np.ndarray, radius: float) -> PaperResult:
         b_e = a_e * math.cos(theta_z)  # eq. (18)
         # The 2-D model again, in the plane of the optical axis and the ball:
         # the silhouette points on that line are the major axis' ends.
-        L, C, _ = model_2d(rho_c - a_e, rho_c + a_e, radius)
+        # (From the previous pass's solution in that plane, or, the first
+        # time, the X-Z model's turned into it: the same fixed point, reached
+        # in fewer iterations than from eq. (16).)
+        start = (L, C) if it > 1 else (math.hypot(pos[0], pos[1]), C)
+        L, C, _ = model_2d(rho_c - a_e, rho_c + a_e, radius, start=start)
         pos = (L * math.cos(psi), L * math.sin(psi), C)
     return PaperResult(np.array(pos), simplified, (x1, x2), theta_z, b_e, n_model, MAX_ITERATIONS)
