@@ -134,7 +134,8 @@ def robust_fit(points: np.ndarray, rounds: int = 3) -> ConicFit:
         raise BallOccludedError(
             f"only {n} edge points found (needs >= {MIN_INLIERS}): the ball's edge is not visible"
         )
-    ph_t = np.vstack([points.T, np.ones(n)])  # homogeneous points, one per column
+    ph_t = np.ones((3, n))  # homogeneous points, one per column
+    ph_t[:2] = points.T
     inliers = np.ones(n, dtype=bool)
     conic = fit_conic(points)
     r = _sampson_h(conic, ph_t)

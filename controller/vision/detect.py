@@ -281,17 +281,17 @@ def _profile_variance(moments: np.ndarray, edge: np.ndarray) -> float:
 def _ray_table(n_rays: int) -> tuple[np.ndarray, ...]:
     """Per-ray constants of ``n_rays`` equally spaced rays (all read-only).
 
-    Returns the cosines and sines of the angles t and of 2t (n,) and the
-    sample offsets along each ray in x and y, *outermost first*
-    (``_STEPS[::-1] * cos t``, ``... * sin t``, float32, shape
-    (n, len(_STEPS))): the remap maps are these plus each ray's point on the
-    initial ellipse.
+    Returns the directions ``(cos t, sin t)`` (2, n), ``cos 2t`` and
+    ``sin 2t`` (n,) and the sample offsets along each ray in x and y,
+    *outermost first* (``_STEPS[::-1] * cos t``, ``... * sin t``, float32,
+    shape (2, n, len(_STEPS))): the remap maps are these plus each ray's
+    point on the initial ellipse.
     """
     t = np.linspace(0.0, 2 * np.pi, n_rays, endpoint=False)
-    ct, st, c2, s2 = np.cos(t), np.sin(t), np.cos(2 * t), np.sin(2 * t)
-    off_x = (_STEPS[::-1][None, :] * ct[:, None]).astype(np.float32)
-    off_y = (_STEPS[::-1][None, :] * st[:, None]).astype(np.float32)
-    out = (ct, st, c2, s2, off_x, off_y)
+    dirs = np.array([np.cos(t), np.sin(t)])
+    c2, s2 = np.cos(2 * t), np.sin(2 * t)
+    offsets = (_STEPS[::-1][None, None, :] * dirs[:, :, None]).astype(np.float32)
+    out = (dirs, c2, s2, offsets)
     for arr in out:
         arr.setflags(write=False)
     return out
@@ -380,7 +380,7 @@ def scan_edges(
     semi_a, semi_b = d1 / 2, d2 / 2
     if n_rays is None:
         n_rays = min(max(int(math.pi * (semi_a + semi_b)), 48), 256)
-    ct, st, c2, s2, off_x, off_y = _ray_table(n_rays)
+    dirs, c2, s2, offsets = _ray_table(n_rays)
     # The initial ellipse in polar form about its centre: r^-2 = (cos(t - phi) / a)^2 +
     # (sin(t - phi) / b)^2, written with cos 2(t - phi) (one table, fewer array ops).
     ia2, ib2 = 1.0 / (semi_a * semi_a), 1.0 / (semi_b * semi_b)
@@ -388,9 +388,9 @@ def scan_edges(
     r_exp = 1.0 / np.sqrt((ia2 + ib2) / 2 + ((ia2 - ib2) / 2) * cos2)
     # One remap over all rays, samples outermost first (so the outermost
     # crossing is the *first* one, a contiguous argmax).
-    map_x = off_x + (r_exp * ct + ecx).astype(np.float32)[:, None]
-    map_y = off_y + (r_exp * st + ecy).astype(np.float32)[:, None]
-    prof = cv2.remap(patch, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    on_ellipse = r_exp * dirs + np.array([[ecx], [ecy]])  # (2, n)
+    maps = offsets + on_ellipse.astype(np.float32)[:, :, None]
+    prof = cv2.remap(patch, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     prof = prof.astype(np.float64)
     n = prof.shape[1]
     lv = prof @ _TRAP_LEVELS
@@ -418,7 +418,10 @@ def scan_edges(
     # The widest window around each crossing (outermost sample first) and
     # its moments (see _window_weights), normalised afterwards (they are
     # linear in the profile): 0 outside .. 1 inside, each ray's own levels.
-    seg = prof.ravel()[(rows * n + (kr - (wmax + 1)))[:, None] + _WINDOW_OFFSETS]
+    # (a strided view of every window position; indexing it copies only the rows' windows)
+    windows = np.ndarray((len(prof), n - _N_WINDOW + 1, _N_WINDOW), prof.dtype, prof,
+                         strides=(prof.strides[0], prof.strides[1], prof.strides[1]))
+    seg = windows[rows, kr - (wmax + 1)]
     mom = seg @ _WEIGHTS
     inv_span = 1.0 / span_raw[rows]
     # The edge is where a sharp step would put the same "ink": the integral of
@@ -446,8 +449,8 @@ def scan_edges(
     u = rr * rr * ((ab * ab + ba * ba) / 2 + ((ba * ba - ab * ab) / 2) * cos2[rows])
     r_edge = r_ink + (0.5 * blur_variance * semi_a * semi_b) / (u * np.sqrt(u))
     pts = np.empty((len(rows), 2))
-    pts[:, 0] = r_edge * ct[rows] + (ecx + x0 + offset[0])
-    pts[:, 1] = r_edge * st[rows] + (ecy + y0 + offset[1])
+    pts[:, 0] = r_edge * dirs[0][rows] + (ecx + x0 + offset[0])
+    pts[:, 1] = r_edge * dirs[1][rows] + (ecy + y0 + offset[1])
     return EdgeScan(
         points=pts,
         blur_variance=float(blur_variance),

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -80,11 +82,17 @@ class BallMeasurement:
         return not self.flags
 
 
+@lru_cache(maxsize=8)
+def _camera_matrices(camera: Camera) -> tuple[np.ndarray, np.ndarray]:
+    """``camera.K`` and ``camera.dist_coeffs`` (built anew by each property access), per camera."""
+    return camera.K, camera.dist_coeffs
+
+
 def undistort_points(points: np.ndarray, camera: Camera) -> np.ndarray:
     """Distorted full-sensor pixels (n, 2) -> ideal pinhole pixels (n, 2), iterated to 1e-10."""
     src = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 1, 2)
-    K = camera.K
-    out = cv2.undistortPoints(src, K, camera.dist_coeffs, P=K, criteria=_UNDISTORT_CRITERIA)
+    K, dist = _camera_matrices(camera)
+    out = cv2.undistortPoints(src, K, dist, P=K, criteria=_UNDISTORT_CRITERIA)
     return out.reshape(-1, 2)
 
 
@@ -132,14 +140,19 @@ def measure_ball(
     """
     if method not in METHODS:
         raise UnknownMethodError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
-    if not (np.isfinite(radius) and radius > 0):
+    try:
+        r_m = float(radius)
+    except (TypeError, ValueError):
+        r_m = math.nan
+    if not (math.isfinite(r_m) and r_m > 0):
         raise InvalidImageError(f"ball radius must be a positive number of metres, got {radius!r}")
+    radius = r_m
     grey = as_grey(image, camera, roi)
     offset = (roi.u0, roi.v0) if roi is not None else (0, 0)
     scan = scan_edges(grey, offset)
     ideal = undistort_points(scan.points, camera)
     fit = robust_fit(ideal)
-    n_used = int(fit.inliers.sum())
+    n_used = int(np.count_nonzero(fit.inliers))
     n_rejected = scan.n_rays - n_used
     if n_rejected > MAX_OUTLIER_FRACTION * scan.n_rays:
         raise BallOccludedError(
@@ -166,7 +179,7 @@ def measure_ball(
         flags.append(f"{n_rejected} of {scan.n_rays} edge rays rejected (partly occluded or specular?)")
     if fit.rms > FLAG_RMS_PX:
         flags.append(f"edge residual {fit.rms:.3f} px RMS > {FLAG_RMS_PX} px")
-    noise_scale = min(fit.rms, FLAG_RMS_PX) / (ellipse.equivalent_radius * np.sqrt(n_used))
+    noise_scale = min(fit.rms, FLAG_RMS_PX) / (ellipse.equivalent_radius * math.sqrt(n_used))
     asym_limit = max(FLAG_ASYMMETRY, FLAG_ASYMMETRY_SIGMAS * noise_scale)
     if asymmetry > asym_limit:
         flags.append(
