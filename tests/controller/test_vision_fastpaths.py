@@ -1,0 +1,84 @@
+"""The speed-ups of controller.vision against their slow, obvious references.
+
+Each fast path (scalar cone eigen-solution, warm-started 2-D model, the
+vectorised edge-window moments) is checked against the straightforward
+numpy computation it replaced, on random inputs (fixed seeds).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller.vision.detect import _WDW_RANGE, _WEIGHTS, _WINDOW_MIDS, EDGE_WINDOW_SAMPLES
+from controller.vision.errors import BallOccludedError
+from controller.vision.exact import sphere_from_cone
+from controller.vision.paper import model_2d
+from delta.camera import BALL_RADIUS
+
+R = BALL_RADIUS
+
+
+def _eigh_reference(cone: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
+    """The sphere centre and asymmetry with numpy's symmetric eigen-solver."""
+    w, v = np.linalg.eigh(cone)
+    single = 0 if np.sign(w[0]) != np.sign(w[1]) else 2
+    pair = [i for i in range(3) if i != single]
+    lam_p = 0.5 * (w[pair[0]] + w[pair[1]])
+    axis = v[:, single] * np.sign(v[2, single])
+    return radius * np.sqrt(1 - lam_p / w[single]) * axis, abs(w[pair[0]] - w[pair[1]]) / abs(lam_p)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_scalar_cone_solution_matches_eigh(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        c = np.array([rng.uniform(-0.4, 0.4), rng.uniform(-0.3, 0.3), rng.uniform(0.25, 0.9)])
+        q = (c @ c - R * R) * np.eye(3) - np.outer(c, c)
+        # Up to 1e-4 of the matrix: a few times what 0.05 px edge noise does.
+        noise = rng.normal(0.0, 10 ** rng.uniform(-8, -4), (3, 3)) * np.abs(q).max()
+        q = q + (noise + noise.T) / 2
+        q = q / np.linalg.norm(q) * rng.choice([-1.0, 1.0])  # either sign convention
+        pos, asym = sphere_from_cone(q, R)
+        ref_pos, ref_asym = _eigh_reference(q, R)
+        # Both are rounding-limited; the trigonometric eigenvalues lose a few
+        # digits against eigh (measured 1e-12 relative), far below 1e-6 of depth.
+        np.testing.assert_allclose(pos, ref_pos, rtol=0, atol=1e-10 * c[2])
+        # The pair difference is computed across the axis, not from the
+        # closed-form roots, so even asymmetries of 1e-7 keep ~6 digits.
+        assert abs(asym - ref_asym) <= 1e-6 * ref_asym + 1e-12
+
+
+@pytest.mark.parametrize(("L", "C"), [(0.0, 0.3), (0.12, 0.3), (-0.3, 0.8), (0.05, 0.55)])
+def test_warm_started_2d_model_reaches_the_same_fixed_point(L, C):
+    d, beta, g = np.hypot(L, C), np.arctan2(L, C), np.arcsin(R / np.hypot(L, C))
+    x1, x2 = np.tan(beta - g), np.tan(beta + g)
+    cold = model_2d(x1, x2, R)
+    warm = model_2d(x1, x2, R, start=(L * 1.001 + 1e-4, C * 0.999))
+    # Both stop at 1e-12 relative change of the same contraction's fixed point.
+    assert abs(warm[0] - cold[0]) < 1e-11 and abs(warm[1] - cold[1]) < 1e-11
+    assert warm[2] <= cold[2]
+    assert d > R
+
+
+def test_scalar_cone_solution_rejects_what_is_not_a_cone():
+    for q in (np.eye(3), -np.eye(3), np.diag([1.0, 1.0, 0.0])):
+        with pytest.raises(BallOccludedError, match="cone"):
+            sphere_from_cone(q / np.linalg.norm(q), R)
+
+
+def test_window_weights_reproduce_the_direct_moments():
+    rng = np.random.default_rng(7)
+    n_win = 2 * EDGE_WINDOW_SAMPLES + 2
+    seg_out_first = rng.normal(size=(50, n_win)).cumsum(axis=1)
+    seg = seg_out_first[:, ::-1]  # inner sample first, as the direct formulas read it
+    mom = seg_out_first @ _WEIGHTS
+    for j, wdw in enumerate(_WDW_RANGE):
+        lo = EDGE_WINDOW_SAMPLES - wdw
+        s = seg[:, lo : lo + 2 * wdw + 2]
+        trap = s.sum(axis=1) - 0.5 * (s[:, 0] + s[:, -1])
+        np.testing.assert_allclose(mom[:, j], trap, rtol=1e-12, atol=1e-9)
+    drop = seg[:, :-1] - seg[:, 1:]
+    for p in range(3):
+        np.testing.assert_allclose(mom[:, len(_WDW_RANGE) + p], (drop * _WINDOW_MIDS**p).sum(axis=1),
+                                   rtol=1e-12, atol=1e-9)
