@@ -76,8 +76,9 @@ def fit_conic(points: np.ndarray) -> np.ndarray:
     m01 = (ia - ib) * ct * st
     d0, d1 = -(m00 * cx + m01 * cy), -(m01 * cx + m11 * cy)
     f = -(d0 * cx + d1 * cy) - 1.0
-    norm = 1.0 / math.sqrt(m00 * m00 + m11 * m11 + f * f + 2 * (m01 * m01 + d0 * d0 + d1 * d1))
-    return np.array([[m00, m01, d0], [m01, m11, d1], [d0, d1, f]]) * norm  # negative inside
+    s = 1.0 / math.sqrt(m00 * m00 + m11 * m11 + f * f + 2 * (m01 * m01 + d0 * d0 + d1 * d1))
+    m00, m01, m11, d0, d1, f = m00 * s, m01 * s, m11 * s, d0 * s, d1 * s, f * s
+    return np.array([[m00, m01, d0], [m01, m11, d1], [d0, d1, f]])  # negative inside
 
 
 def ellipse_of(conic: np.ndarray) -> Ellipse:

@@ -164,7 +164,7 @@ def _levels(img: np.ndarray) -> tuple[float, float, int, float]:
     ball that is fully in view does not touch, even when it fills most of a
     small window.
     """
-    frame = _frame_pixels(img).astype(np.float32)
+    frame = _frame_pixels(img)  # uint8: its median is a grey level, exact
     bg = _median(frame)
     # 1.4826 MAD: the Gaussian sigma; a floor of 0.5 for noiseless images.
     sigma = max(1.4826 * _median(np.abs(frame - bg)), 0.5)

@@ -35,8 +35,6 @@ FLAG_ASYMMETRY_SIGMAS = 30.0
 REJECT_RMS_PX = 0.5
 REJECT_ASYMMETRY = 0.1
 
-_UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-10)
-
 
 @dataclass(frozen=True)
 class BallMeasurement:
@@ -82,17 +80,61 @@ class BallMeasurement:
         return not self.flags
 
 
+#: Undistortion accuracy (px) the iteration count is chosen for.
+UNDISTORT_TOL_PX = 1e-10
+_UNDISTORT_MAX_ITERATIONS = 30
+
+
 @lru_cache(maxsize=8)
 def _camera_matrices(camera: Camera) -> tuple[np.ndarray, np.ndarray]:
     """``camera.K`` and ``camera.dist_coeffs`` (built anew by each property access), per camera."""
     return camera.K, camera.dist_coeffs
 
 
+def undistort_iterations(camera: Camera, points: np.ndarray) -> int:
+    """Fixed-point iterations that undistort ``points`` (n, 2) to ``UNDISTORT_TOL_PX``.
+
+    OpenCV's undistortion starts from the distorted point and iterates
+    ``x <- (x_d - tangential(x)) / radial(|x|^2)``, which contracts the error
+    each iteration by at most L, the largest derivative of that map over the
+    points (bounded from their bounding box's farthest corner, widened by
+    the displacement itself); the first error is at most the displacement
+    e0 (px). ``log(tol / e0) / log(L)``
+    iterations, plus one, then suffice. Near the image centre that is 4-6
+    iterations instead of the 10-15 a per-iteration error check stops at
+    (and the check itself costs as much as an iteration); a strongly
+    distorting camera (L >= 0.5) gets the old 30.
+    """
+    # Integer bounding box (cv2: 10x cheaper than numpy's min/max over an axis), 1 px wider.
+    x0, y0, w, h = cv2.boundingRect(np.ascontiguousarray(points, dtype=np.float32))
+    xa = max(abs(x0 - 1 - camera.cx), abs(x0 + w + 1 - camera.cx)) / camera.fx
+    ya = max(abs(y0 - 1 - camera.cy), abs(y0 + h + 1 - camera.cy)) / camera.fy
+    r = math.hypot(xa, ya)
+    k1, k2, k3 = abs(camera.k1), abs(camera.k2), abs(camera.k3)
+    pt = abs(camera.p1) + abs(camera.p2)
+    disp = r * r * (r * (k1 + r * r * (k2 + r * r * k3)) + 3 * pt)  # normalised displacement bound
+    ru = r + disp
+    ru2 = ru * ru
+    radial_min = 1.0 - ru2 * (k1 + ru2 * (k2 + ru2 * k3))
+    if not radial_min > 0.5:
+        return _UNDISTORT_MAX_ITERATIONS
+    slope = 2 * ru2 * (k1 + ru2 * (2 * k2 + ru2 * 3 * k3)) * (1 + disp / max(r, 1e-12))
+    lip = (slope + 6 * pt * ru) / radial_min
+    e0 = disp * max(camera.fx, camera.fy)
+    if e0 <= UNDISTORT_TOL_PX:
+        return 1
+    if lip >= 0.5:
+        return _UNDISTORT_MAX_ITERATIONS
+    n = math.ceil(math.log(UNDISTORT_TOL_PX / e0) / math.log(lip)) + 1
+    return min(max(n, 2), _UNDISTORT_MAX_ITERATIONS)
+
+
 def undistort_points(points: np.ndarray, camera: Camera) -> np.ndarray:
-    """Distorted full-sensor pixels (n, 2) -> ideal pinhole pixels (n, 2), iterated to 1e-10."""
-    src = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 1, 2)
+    """Distorted full-sensor pixels (n, 2) -> ideal pinhole pixels (n, 2), to ``UNDISTORT_TOL_PX``."""
+    src = np.ascontiguousarray(points, dtype=np.float64)
     K, dist = _camera_matrices(camera)
-    out = cv2.undistortPoints(src, K, dist, P=K, criteria=_UNDISTORT_CRITERIA)
+    criteria = (cv2.TERM_CRITERIA_COUNT, undistort_iterations(camera, src), 0.0)
+    out = cv2.undistortPoints(src.reshape(-1, 1, 2), K, dist, P=K, criteria=criteria)
     return out.reshape(-1, 2)
 
 

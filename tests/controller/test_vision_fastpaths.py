@@ -7,14 +7,18 @@ numpy computation it replaced, on random inputs (fixed seeds).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+import cv2
 import numpy as np
 import pytest
 
 from controller.vision.detect import _WDW_RANGE, _WEIGHTS, _WINDOW_MIDS, EDGE_WINDOW_SAMPLES
 from controller.vision.errors import BallOccludedError
 from controller.vision.exact import sphere_from_cone
+from controller.vision.measure import UNDISTORT_TOL_PX, undistort_iterations, undistort_points
 from controller.vision.paper import model_2d
-from delta.camera import BALL_RADIUS
+from delta.camera import BALL_RADIUS, Camera
 
 R = BALL_RADIUS
 
@@ -82,3 +86,23 @@ def test_window_weights_reproduce_the_direct_moments():
     for p in range(3):
         np.testing.assert_allclose(mom[:, len(_WDW_RANGE) + p], (drop * _WINDOW_MIDS**p).sum(axis=1),
                                    rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "coeffs",
+    [{}, {"k1": -0.3, "k2": 0.1, "p1": 0.002, "p2": -0.001}, {"k1": 0.2, "k2": -0.05, "k3": 0.01},
+     {"k1": 0.0, "k2": 0.0, "p1": 0.0, "p2": 0.0}],
+)
+def test_undistortion_iteration_count_reaches_the_tolerance(coeffs):
+    cam = replace(Camera.default(), **coeffs)
+    t = np.linspace(0.0, 2 * np.pi, 60, endpoint=False)
+    for u0 in range(0, 640, 80):
+        for v0 in range(0, 480, 80):
+            for size in (20.0, 90.0):
+                pts = np.column_stack([u0 + size / 2 * (1 + np.cos(t)), v0 + size / 2 * (1 + np.sin(t))])
+                pts = np.clip(pts, 0.0, [639.0, 479.0])
+                ref = cv2.undistortPoints(pts.reshape(-1, 1, 2), cam.K, cam.dist_coeffs, P=cam.K,
+                                          criteria=(cv2.TERM_CRITERIA_COUNT, 300, 0.0)).reshape(-1, 2)
+                # The chosen count is from a bound: measured 1e-12 px at worst; the goal is 1e-10.
+                assert np.abs(undistort_points(pts, cam) - ref).max() <= UNDISTORT_TOL_PX
+                assert undistort_iterations(cam, pts) <= 30
