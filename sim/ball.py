@@ -20,7 +20,10 @@ flat disc of radius R perpendicular to the eye–centre axis at distance
 ``D = sqrt(d^2 - R^2)`` from the eye has exactly that cone. So the ball is a
 flat **ring** that :func:`face_camera` turns towards the eye
 and slides along the axis (by ``d - D``, <= 0.6 mm at d >= 0.3 m) before each
-render; the renderer puts it back on the true centre afterwards.
+render. The rims stay posed for that camera until the next render poses them
+again; :meth:`Ball.position` reports the true centre (recorded by
+:meth:`Ball.move`; move a ball with it, not with PyBullet directly), and
+:func:`restore` puts the rims back on it.
 
 The ring is the ball's **rim** and carries a texture: coverage ("darkness")
 falls from 1 at its inner edge to 0 at its outer edge across its ramp width
@@ -223,6 +226,10 @@ class Ball:
     texture: int = -1
     sides: int = POLYGON_SIDES
     bodies: dict[int, int] = field(default_factory=dict, compare=False, repr=False)
+    #: ``"centre"``: the centre last set (m, 3 floats). The renderer leaves the
+    #: rims posed for its camera after a frame (the next frame poses them
+    #: again), so the bodies' PyBullet positions are not the centre then.
+    state: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def variants(self) -> tuple[tuple[int, RingGeometry], ...]:
@@ -231,11 +238,14 @@ class Ball:
 
     def position(self) -> np.ndarray:
         """The ball's centre (m, world frame), shape (3,)."""
-        return np.array(pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)[0])
+        centre = self.state.get("centre")
+        if centre is None:
+            centre = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)[0]
+        return np.array(centre)
 
     def move(self, position: np.ndarray) -> None:
         """Put the ball's centre at ``position`` (m, world frame)."""
-        move_ball(self.client, self.body, position)
+        self.state["centre"] = move_ball(self.client, self.body, position)
 
     def variant_for(self, px_per_m: float) -> tuple[int, RingGeometry]:
         """The rim (body, geometry) whose ramp is nearest :data:`TARGET_RAMP_PX` at ``px_per_m``.
@@ -302,15 +312,22 @@ def create_ball(
     texture = ramp_texture(client)
     holder = RAMP_WIDTHS.index(RAMP_WIDTH)
     body = _create_rim(client, geometries[holder], position, sides, texture)
-    return Ball(client, body, float(radius), tuple(geometries), texture, sides, {holder: body})
+    ball = Ball(client, body, float(radius), tuple(geometries), texture, sides, {holder: body})
+    ball.move(position)
+    return ball
 
 
-def move_ball(client: int, body: int, position: np.ndarray) -> None:
-    """Put the ball's centre at ``position`` (m, world frame, shape (3,))."""
+def move_ball(client: int, body: int, position: np.ndarray) -> list[float]:
+    """Put the ball's centre at ``position`` (m, world frame, shape (3,)); the centre as 3 floats.
+
+    Prefer :meth:`Ball.move`, which also records the centre for :meth:`Ball.position`.
+    """
     p = np.asarray(position, dtype=float)
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise ValueError(f"ball position must be 3 finite numbers (m), got {p.tolist()}")
-    pb.resetBasePositionAndOrientation(body, p.tolist(), [0, 0, 0, 1], physicsClientId=client)
+    centre = p.tolist()
+    if p.shape != (3,) or not all(map(math.isfinite, centre)):
+        raise ValueError(f"ball position must be 3 finite numbers (m), got {centre}")
+    pb.resetBasePositionAndOrientation(body, centre, [0, 0, 0, 1], physicsClientId=client)
+    return centre
 
 
 def impostor_pose(center, radius: float, eye) -> tuple[list[float], list[float]]:

@@ -75,7 +75,7 @@ from scipy.special import ndtri
 from delta.camera import BALL_RADIUS, Camera, sphere_silhouette_pixels
 from delta.interfaces import Window
 from sim._pybullet import pb
-from sim.ball import Ball, RingGeometry, create_ball, face_camera, polygon_factor, restore
+from sim.ball import Ball, RingGeometry, create_ball, face_camera, polygon_factor
 from sim.errors import SimError
 
 #: Sub-samples per axis of the distortion resampling box (see resampling_kernel).
@@ -252,6 +252,8 @@ def resampling_kernel(camera: Camera, subsamples: int = RESAMPLE_SUBSAMPLES):
 
 #: resampling_kernel results per (camera model, subsamples); Camera is frozen, hence hashable.
 _KERNELS: dict[tuple[Camera, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+#: Coverage of each rendered red level k: 1 - k / 255 (float32, as computed per pixel).
+_DARKNESS = 1.0 - np.arange(256, dtype=np.uint8).astype(np.float32) / 255.0
 #: FootprintIndex per (camera model, subsamples).
 _INDEXES: dict[tuple[Camera, int], FootprintIndex] = {}
 
@@ -279,6 +281,8 @@ class FootprintIndex:
     monotone : bool
         Footprint origins never decrease along a sensor row (u) nor down a
         column (v): the extremes over a sensor rectangle then lie on its edges.
+    iu_t : ndarray of intp, shape (W, H)
+        The footprint origins' u, transposed (contiguous columns).
     """
 
     U0: int
@@ -291,6 +295,7 @@ class FootprintIndex:
     cmin: np.ndarray
     cmax: np.ndarray
     monotone: bool
+    iu_t: np.ndarray
 
     @classmethod
     def build(cls, iu: np.ndarray, iv: np.ndarray) -> FootprintIndex:
@@ -315,7 +320,7 @@ class FootprintIndex:
         monotone = bool(np.all(np.diff(iu, axis=1) >= 0) and np.all(np.diff(iv, axis=0) >= 0))
         shape = (height, width)
         return cls(U0, V0, width, height, taps, rmin.reshape(shape), rmax.reshape(shape),
-                   cmin.reshape(shape), cmax.reshape(shape), monotone)
+                   cmin.reshape(shape), cmax.reshape(shape), monotone, np.ascontiguousarray(iu.T))
 
 
 class InHandCamera:
@@ -541,6 +546,10 @@ class InHandCamera:
         U0, V0, Wr, Hr = self._ideal_region(window)
         view = view_matrix(pose)
         centres = [ball.position() for ball in self.balls]
+        for ball, c in zip(self.balls, centres, strict=True):
+            # The rims stay posed for this camera after the frame (each frame
+            # poses them afresh): Ball.position must not read them back.
+            ball.state.setdefault("centre", c.tolist())
         try:
             drawn = [face_camera(ball, c, pose.t_world_cam, self.camera.fx)
                      for ball, c in zip(self.balls, centres, strict=True)]
@@ -559,9 +568,6 @@ class InHandCamera:
                 self._fill_hole(ideal, U0, V0, cc, ball.radius, geometry)
         except ValueError as exc:  # camera inside a ball
             raise RenderError(str(exc)) from None
-        finally:
-            for ball, c in zip(self.balls, centres, strict=True):
-                restore(ball, c)
         # Only sensor pixels whose footprint touches a drawn ideal pixel can be
         # non-zero: resample just their bounding box.
         iu, iv = self._iu[rows, cols], self._iv[rows, cols]
@@ -585,9 +591,11 @@ class InHandCamera:
         c0, c1 = window.u0, window.u0 + window.width
         iu, iv = self._iu, self._iv
         if self._index.monotone:
-            # Origins grow along rows and columns: the extremes lie on the edges.
-            U0, U1 = int(iu[r0:r1, c0].min()), int(iu[r0:r1, c1 - 1].max())
-            V0, V1 = int(iv[r0, c0:c1].min()), int(iv[r1 - 1, c0:c1].max())
+            # Origins grow along rows and columns: the extremes lie on the edges
+            # (columns of iu read from its contiguous transpose).
+            lo, hi, iu_t = np.minimum.reduce, np.maximum.reduce, self._index.iu_t
+            U0, U1 = int(lo(iu_t[c0, r0:r1])), int(hi(iu_t[c1 - 1, r0:r1]))
+            V0, V1 = int(lo(iv[r0, c0:c1])), int(hi(iv[r1 - 1, c0:c1]))
         else:
             U0, U1 = int(iu[r0:r1, c0:c1].min()), int(iu[r0:r1, c0:c1].max())
             V0, V1 = int(iv[r0:r1, c0:c1].min()), int(iv[r0:r1, c0:c1].max())
@@ -643,12 +651,14 @@ class InHandCamera:
         b0, b1 = max(0, v0 - 2 - index.V0), min(index.height - 1, v1 - index.V0)
         if a0 > a1 or b0 > b1:
             return None
-        r1 = int(index.rmax[b0:b1 + 1, a0:a1 + 1].max())
+        lo, hi = np.minimum.reduce, np.maximum.reduce
+        box = (slice(b0, b1 + 1), slice(a0, a1 + 1))
+        r1 = int(hi(index.rmax[box], axis=None))
         if r1 < 0:
             return None
-        r0 = int(index.rmin[b0:b1 + 1, a0:a1 + 1].min())
-        c0 = int(index.cmin[b0:b1 + 1, a0:a1 + 1].min())
-        c1 = int(index.cmax[b0:b1 + 1, a0:a1 + 1].max())
+        r0 = int(lo(index.rmin[box], axis=None))
+        c0 = int(lo(index.cmin[box], axis=None))
+        c1 = int(hi(index.cmax[box], axis=None))
         r0, r1 = max(r0, window.v0), min(r1, window.v0 + window.height - 1)
         c0, c1 = max(c0, window.u0), min(c1, window.u0 + window.width - 1)
         if r0 > r1 or c0 > c1:
@@ -664,7 +674,7 @@ class InHandCamera:
             flags=pb.ER_NO_SEGMENTATION_MASK, physicsClientId=self.client,
         )
         rgb = np.asarray(out[2], dtype=np.uint8).reshape(h * s, w * s, 4)
-        dark = 1.0 - rgb[..., 0].astype(np.float32) / 255.0
+        dark = _DARKNESS.take(rgb[..., 0])
         if s > 1:
             dark = dark.reshape(h, s, w, s).mean(axis=(1, 3))
         return dark
