@@ -51,4 +51,9 @@ class ResolverModel:
         q = np.asarray(theta, dtype=float) - np.asarray(theta0, dtype=float)
         if self.noise_std > 0:
             q = q + rng.normal(0.0, self.noise_std, size=q.shape)
+        if q.shape == (3,):
+            # Scalar arithmetic (every frame): the same numbers as np.round (half
+            # to even, as Python's round) of q / resolution, times resolution.
+            r = self.resolution
+            return np.array([round(v / r) * r for v in q.tolist()])
         return np.round(q / self.resolution) * self.resolution

@@ -162,6 +162,7 @@ class BoundaryGuard:
              math.cos(params.phi[i]), math.sin(params.phi[i]))
             for i in range(3)
         ]
+        self._b = [leg[1] for leg in self._legs]
 
     def margin(self, theta) -> float:
         """Smallest per-leg boundary margin (m) at geometric angles ``theta`` (3); -inf if no assembly."""
@@ -170,39 +171,49 @@ class BoundaryGuard:
         for (a, _b, h, H, cp, sp), th in zip(self._legs, theta, strict=True):
             r = H + a * math.cos(th) - h
             c.append((r * cp, r * sp, a * math.sin(th)))
-        b = [leg[1] for leg in self._legs]
-        P = _trilaterate(c, b)
+        P = _trilaterate(c, self._b)
         if P is None:
             return -math.inf
+        px, py, pz = P
         worst = math.inf
         for a, bi, h, H, cp, sp in self._legs:
-            dx = cp * P[0] + sp * P[1] + h - H
-            cy = -sp * P[0] + cp * P[1]
-            rho = math.hypot(dx, P[2])
+            dx = cp * px + sp * py + h - H
+            cy = -sp * px + cp * py
+            rho = math.hypot(dx, pz)
             far = math.hypot(a + rho, cy) - bi
             near = bi - math.hypot(a - rho, cy)
-            worst = min(worst, far, near)
+            if far < worst:
+                worst = far
+            if near < worst:
+                worst = near
         return worst
 
 
 def _trilaterate(c: list[tuple[float, float, float]], r: list[float]):
-    """The lower (larger z) intersection of three spheres, or None (as delta.kinematics.fk)."""
-    d12 = [c[1][k] - c[0][k] for k in range(3)]
-    d = math.sqrt(sum(v * v for v in d12))
-    ex = [v / d for v in d12]
-    d13 = [c[2][k] - c[0][k] for k in range(3)]
-    i = sum(ex[k] * d13[k] for k in range(3))
-    ey = [d13[k] - i * ex[k] for k in range(3)]
-    j = math.sqrt(sum(v * v for v in ey))
-    ey = [v / j for v in ey]
-    ez = [ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2], ex[0] * ey[1] - ex[1] * ey[0]]
-    x = (r[0] ** 2 - r[1] ** 2 + d * d) / (2 * d)
-    y = (r[0] ** 2 - r[2] ** 2 + i * i + j * j) / (2 * j) - (i / j) * x
-    z2 = r[0] ** 2 - x * x - y * y
+    """The lower (larger z) intersection of three spheres, or None (as delta.kinematics.fk).
+
+    Unrolled scalar arithmetic (it runs twice per joint command).
+    """
+    (ax, ay, az), (bx, by, bz), (cx, cy, cz) = c
+    ux, uy, uz = bx - ax, by - ay, bz - az
+    d = math.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux / d, uy / d, uz / d
+    wx, wy, wz = cx - ax, cy - ay, cz - az
+    i = ux * wx + uy * wy + uz * wz
+    vx, vy, vz = wx - i * ux, wy - i * uy, wz - i * uz
+    j = math.sqrt(vx * vx + vy * vy + vz * vz)
+    vx, vy, vz = vx / j, vy / j, vz / j
+    nz = ux * vy - uy * vx  # z of ex x ey
+    r0, r1, r2 = r
+    x = (r0 ** 2 - r1 ** 2 + d * d) / (2 * d)
+    y = (r0 ** 2 - r2 ** 2 + i * i + j * j) / (2 * j) - (i / j) * x
+    z2 = r0 ** 2 - x * x - y * y
     if z2 < 0:
         return None
-    z = math.sqrt(z2) * (1.0 if ez[2] >= 0 else -1.0)
-    return [c[0][k] + x * ex[k] + y * ey[k] + z * ez[k] for k in range(3)]
+    z = math.sqrt(z2) * (1.0 if nz >= 0 else -1.0)
+    nx, ny = uy * vz - uz * vy, uz * vx - ux * vz
+    return [ax + x * ux + y * vx + z * nx, ay + x * uy + y * vy + z * ny,
+            az + x * uz + y * vz + z * nz]
 
 
 class World:
