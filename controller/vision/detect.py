@@ -297,9 +297,11 @@ def _ray_table(n_rays: int) -> tuple[np.ndarray, ...]:
     return out
 
 
-_TRAP_LEVELS = np.zeros((len(_STEPS), 2))
-_TRAP_LEVELS[-4:, 0] = 0.25  # inside: the innermost 4 samples (last, outermost first)
-_TRAP_LEVELS[:4, 1] = 0.25  # outside: the outermost 4
+_LEVELS = np.zeros((2, len(_STEPS)))
+_LEVELS[0, -4:] = 0.25  # inside: the innermost 4 samples (last, outermost first)
+_LEVELS[1, :4] = 0.25  # outside: the outermost 4
+#: Per polarity: the weights giving (inside, outside) levels, signed so that the ball is brighter.
+_SIGNED_LEVELS = {1: _LEVELS, -1: -_LEVELS}
 _LOCAL_KERNEL = np.full(9, 1 / 9)
 
 
@@ -393,26 +395,25 @@ def scan_edges(
     prof = cv2.remap(patch, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     prof = prof.astype(np.float64)
     n = prof.shape[1]
-    lv = prof @ _TRAP_LEVELS
-    # Levels with the ball's polarity (+: ball brighter); the normalised
-    # profile (prof - outside) / (inside - outside) does not depend on it.
-    inside, outside = polarity * lv[:, 0], polarity * lv[:, 1]
+    # Levels with the ball's polarity (+: ball brighter), (2, n); the
+    # normalised profile (prof - outside) / (inside - outside) does not depend on it.
+    inside, outside = _SIGNED_LEVELS[polarity] @ prof.T
     contrast = polarity * (fg - bg)
     span = inside - outside
     # Drop rays whose levels are off (specular spot, occluder, neighbour).
     # (inside levels against their neighbours' so that smooth shading passes).
     local = np.convolve(np.concatenate([inside[-4:], inside, inside[:4]]), _LOCAL_KERNEL, mode="valid")
     tol = LEVEL_OUTLIER_FRACTION * contrast
-    good = (np.abs(inside - local) < tol) & (np.abs(outside - polarity * bg) < tol) & (span > 0.5 * contrast)
     # 0 outside .. 1 inside, with each ray's own levels (robust to shading):
     # the first (outermost) sample above the half level, found on the raw
     # profile against each ray's half level.
-    span_raw = polarity * np.maximum(span, 1e-3)
-    half_raw = lv[:, 1] + 0.5 * span_raw
-    above = prof > half_raw[:, None] if polarity > 0 else prof < half_raw[:, None]
+    span_c = np.maximum(span, 1e-3)
+    half = outside + 0.5 * span_c
+    above = prof > half[:, None] if polarity > 0 else prof < (-half)[:, None]
     kr = np.argmax(above, axis=1)  # no crossing: 0, which fails the window check below
     wmax = EDGE_WINDOW_SAMPLES
-    good &= (kr > wmax) & (kr < n - wmax)
+    good = ((np.abs(inside - local) < tol) & (np.abs(outside - polarity * bg) < tol) & (span > 0.5 * contrast)
+            & (kr > wmax) & (kr < n - wmax))
     rows = np.flatnonzero(good)
     kr = kr[rows]
     # The widest window around each crossing (outermost sample first) and
@@ -423,13 +424,14 @@ def scan_edges(
                          strides=(prof.strides[0], prof.strides[1], prof.strides[1]))
     seg = windows[rows, kr - (wmax + 1)]
     mom = seg @ _WEIGHTS
-    inv_span = 1.0 / span_raw[rows]
+    inv_span = polarity / span_c[rows]  # 1 / (raw inside - raw outside)
+    # (Polarity folded in: raw profiles go with raw levels.)
+    out_rows = polarity * outside[rows]
     # The edge is where a sharp step would put the same "ink": the integral of
     # the normalised profile over a window around the crossing (trapezoid
     # rule). Unlike the half-level crossing it has no error that depends on
     # the edge's sub-pixel phase (up to 0.09 px for box-sampled pixels).
     # First over the widest window, to measure the edge's spread...
-    out_rows = lv[rows, 1]
     j_max = len(_WDW_RANGE) - 1
     if blur_variance is None:
         ink = PROFILE_STEP * (mom[:, j_max] - (2 * wmax + 1) * out_rows) * inv_span
