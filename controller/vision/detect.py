@@ -146,9 +146,20 @@ def as_grey(image: np.ndarray, camera: Camera, roi: Window | None) -> np.ndarray
     return grey
 
 
+@lru_cache(maxsize=32)
+def _frame_index(h: int, w: int) -> np.ndarray:
+    """Flat indices of the outer one-pixel frame of an (h, w) C-ordered array."""
+    inner = np.arange(1, h - 1) * w
+    idx = np.concatenate([np.arange(w), (h - 1) * w + np.arange(w), inner, inner + (w - 1)])
+    idx.setflags(write=False)
+    return idx
+
+
 def _frame_pixels(img: np.ndarray) -> np.ndarray:
-    """The outer one-pixel frame of a 2-D array, as a flat array."""
-    return np.concatenate([img[0], img[-1], img[1:-1, 0], img[1:-1, -1]])
+    """The outer one-pixel frame of a 2-D array, as a flat array (one gather)."""
+    if not img.flags.c_contiguous:
+        return np.concatenate([img[0], img[-1], img[1:-1, 0], img[1:-1, -1]])
+    return img.ravel()[_frame_index(*img.shape)]
 
 
 def _median(values: np.ndarray) -> float:
