@@ -29,7 +29,9 @@ Reading of the paper (where it is ambiguous)
   ellipse's centre, at image distance ``rho_c`` from the principal point, and
   its major axis): its two silhouette points are ``rho_c -/+ a_e``, the
   ball comes back as (radial offset, Z). Repeat until theta_z changes by less
-  than 1e-10 rad. The text says "2 b_e is replaced in (16) instead of
+  than 1e-10 rad. (Each of these 2-D model runs starts from the previous
+  solution instead of eq. (16): the same fixed point to 1e-12, in about a
+  third of the iterations.) The text says "2 b_e is replaced in (16) instead of
   |x_u2 - x_u1|"; read literally (the X-Z model re-run on ``x_m -/+ b_e``) it
   returns the *distance* of the ball instead of its depth Z, an error of
   ``1/cos(theta_z) - 1`` (8 % at 22 deg off-axis; we tried it), so it cannot
