@@ -80,9 +80,15 @@ def _loop(duration: float, window_size: int | None) -> tuple[float, float]:
         for _ in range(n):
             window = None if window_size is None else Window.around(cam, u, v, window_size)
             frame = robot.next_frame(window)
-            rows, cols = np.nonzero(frame.image > 130)
-            if len(rows):
-                u, v = frame.window.u0 + cols.mean(), frame.window.v0 + rows.mean()
+            # Threshold centroid from the column and row counts of the mask
+            # (the loop's stand-in vision, kept cheap: ~3x cheaper than np.nonzero).
+            mask = frame.image > 130
+            per_col = np.count_nonzero(mask, axis=0)
+            count = int(per_col.sum())
+            if count:
+                per_row = np.count_nonzero(mask, axis=1)
+                u = frame.window.u0 + float(per_col @ np.arange(per_col.size)) / count
+                v = frame.window.v0 + float(per_row @ np.arange(per_row.size)) / count
             # Reach the IK of the next two exposures' platform targets: one
             # batched IK call gives the ramp (a controller's share, kept small).
             t_next = frame.t + CAMERA_PERIOD

@@ -63,6 +63,7 @@ The body has no collision shape and mass 0 (kinematic): it is moved with
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import struct
@@ -122,8 +123,9 @@ def _profile_moment() -> float:
 PROFILE_MOMENT = _profile_moment()
 
 
+@functools.lru_cache(maxsize=64)
 def polygon_factor(sides: int = POLYGON_SIDES) -> float:
-    """Circumradius / radius of the regular ``sides``-gon with the circle's area."""
+    """Circumradius / radius of the regular ``sides``-gon with the circle's area (cached)."""
     return float(np.sqrt(2 * np.pi / (sides * np.sin(2 * np.pi / sides))))
 
 
@@ -164,20 +166,21 @@ class RingGeometry:
     radius: float
     ramp_width: float = RAMP_WIDTH
 
-    @property
+    # Cached: the renderer reads these every frame (a frozen dataclass keeps them valid).
+    @functools.cached_property
     def ramp_centre(self) -> float:
         """r_c = sqrt(R^2 - 2 m w^2): the rim's coverage then integrates to pi R^2."""
         return float(np.sqrt(self.radius**2 - 2 * PROFILE_MOMENT * self.ramp_width**2))
 
-    @property
+    @functools.cached_property
     def inner(self) -> float:
         return self.ramp_centre - self.ramp_width / 2
 
-    @property
+    @functools.cached_property
     def outer(self) -> float:
         return self.ramp_centre + self.ramp_width / 2
 
-    @property
+    @functools.cached_property
     def hole_radius(self) -> float:
         """Radius (m) inside which the renderer fills undrawn pixels as ball.
 
@@ -371,14 +374,17 @@ def face_camera(ball: Ball, center, eye, focal_px: float) -> RingGeometry:
     the others are parked far beyond the renderer's far plane. Returns the
     geometry of the variant drawn.
     """
+    center, eye = [float(v) for v in center], [float(v) for v in eye]
     position, quaternion = impostor_pose(center, ball.radius, eye)
-    distance = math.dist([float(v) for v in center], [float(v) for v in eye])
+    distance = math.dist(center, eye)
     body, geometry = ball.variant_for(focal_px / distance)
-    park = [float(eye[0]) + PARK_OFFSET[0], float(eye[1]) + PARK_OFFSET[1],
-            float(eye[2]) + PARK_OFFSET[2]]
-    for other, _ in ball.variants:
-        if other != body:
-            pb.resetBasePositionAndOrientation(other, park, [0, 0, 0, 1], physicsClientId=ball.client)
+    if len(ball.bodies) > 1:
+        park = [eye[0] + float(PARK_OFFSET[0]), eye[1] + float(PARK_OFFSET[1]),
+                eye[2] + float(PARK_OFFSET[2])]
+        for other, _ in ball.variants:
+            if other != body:
+                pb.resetBasePositionAndOrientation(other, park, [0, 0, 0, 1],
+                                                   physicsClientId=ball.client)
     pb.resetBasePositionAndOrientation(body, position, quaternion, physicsClientId=ball.client)
     return geometry
 

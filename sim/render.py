@@ -191,13 +191,12 @@ def projection_matrix(
     c = 2 * camera.fy * s / H
     d = 1 - 2 * (camera.cy - top) * s / H
     n, f = NEAR, FAR
-    P = np.array([
-        [a, 0.0, -b, 0.0],
-        [0.0, c, -d, 0.0],
-        [0.0, 0.0, -(f + n) / (f - n), -2 * f * n / (f - n)],
-        [0.0, 0.0, -1.0, 0.0],
-    ])
-    return P.T.ravel().tolist()
+    # Rows (a, 0, -b, 0), (0, c, -d, 0), (0, 0, -(f+n)/(f-n), -2fn/(f-n)), (0, 0, -1, 0),
+    # written column-major (scalars: this runs every frame).
+    return [a, 0.0, 0.0, 0.0,
+            0.0, c, 0.0, 0.0,
+            -b, -d, -(f + n) / (f - n), -1.0,
+            0.0, 0.0, -2 * f * n / (f - n), 0.0]
 
 
 def undistortion_map(camera: Camera) -> np.ndarray:
@@ -275,9 +274,11 @@ class FootprintIndex:
         :data:`BOX_PAD` px of margin all round.
     taps : ndarray of intp, shape (9, H, W)
         Flat global index of each footprint tap, in the order of the weights.
-    rmin, rmax, cmin, cmax : ndarray of int32, shape (height, width)
-        Per footprint origin (top-left tap, global grid): the extreme sensor
-        rows / columns of the pixels with that origin (rmin > rmax if none).
+    extremes : ndarray of int16, shape (4, height, width)
+        Per footprint origin (top-left tap, global grid): ``(rmin, cmin,
+        -rmax, -cmax)``, the extreme sensor rows / columns of the pixels with
+        that origin, negated maxima so that one minimum reduces all four
+        (32767 if none). Planes first: the reduction runs along contiguous rows.
     monotone : bool
         Footprint origins never decrease along a sensor row (u) nor down a
         column (v): the extremes over a sensor rectangle then lie on its edges.
@@ -290,10 +291,7 @@ class FootprintIndex:
     width: int
     height: int
     taps: np.ndarray
-    rmin: np.ndarray
-    rmax: np.ndarray
-    cmin: np.ndarray
-    cmax: np.ndarray
+    extremes: np.ndarray
     monotone: bool
     iu_t: np.ndarray
 
@@ -308,19 +306,15 @@ class FootprintIndex:
         offsets = np.array([dv * width + du for dv in range(3) for du in range(3)])
         taps = origin[None] + offsets[:, None, None]
         rows, cols = np.indices(iu.shape, dtype=np.int32)
-        n = width * height
-        big = np.iinfo(np.int32).max
-        rmin, cmin = np.full(n, big, np.int32), np.full(n, big, np.int32)
-        rmax, cmax = np.full(n, -1, np.int32), np.full(n, -1, np.int32)
+        if max(iu.shape) >= np.iinfo(np.int16).max:
+            raise RenderError(f"sensor {iu.shape} too large for the int16 footprint index")
+        extremes = np.full((4, width * height), np.iinfo(np.int16).max, np.int16)
         flat = origin.ravel()
-        np.minimum.at(rmin, flat, rows.ravel())
-        np.maximum.at(rmax, flat, rows.ravel())
-        np.minimum.at(cmin, flat, cols.ravel())
-        np.maximum.at(cmax, flat, cols.ravel())
+        for k, values in enumerate((rows, cols, -rows, -cols)):
+            np.minimum.at(extremes[k], flat, values.ravel().astype(np.int16))
         monotone = bool(np.all(np.diff(iu, axis=1) >= 0) and np.all(np.diff(iv, axis=0) >= 0))
-        shape = (height, width)
-        return cls(U0, V0, width, height, taps, rmin.reshape(shape), rmax.reshape(shape),
-                   cmin.reshape(shape), cmax.reshape(shape), monotone, np.ascontiguousarray(iu.T))
+        return cls(U0, V0, width, height, taps, extremes.reshape(4, height, width), monotone,
+                   np.ascontiguousarray(iu.T))
 
 
 class InHandCamera:
@@ -543,15 +537,15 @@ class InHandCamera:
         self.check_window(window)
         rows = slice(window.v0, window.v0 + window.height)
         cols = slice(window.u0, window.u0 + window.width)
-        U0, V0, Wr, Hr = self._ideal_region(window)
         view = view_matrix(pose)
         centres = [ball.position() for ball in self.balls]
         for ball, c in zip(self.balls, centres, strict=True):
             # The rims stay posed for this camera after the frame (each frame
             # poses them afresh): Ball.position must not read them back.
             ball.state.setdefault("centre", c.tolist())
+        eye = pose.t_world_cam.tolist()
         try:
-            drawn = [face_camera(ball, c, pose.t_world_cam, self.camera.fx)
+            drawn = [face_camera(ball, c.tolist(), eye, self.camera.fx)
                      for ball, c in zip(self.balls, centres, strict=True)]
             c_cams = [pose.camera_from_world(c) for c in centres]
             # Balls entirely behind the camera are invisible: no box needed.
@@ -561,8 +555,8 @@ class InHandCamera:
             if self._only_balls() and all(b is not None for b in boxes):
                 if not boxes:
                     return None, None
-                return self._coverage_of_boxes(view, window, (U0, V0, Wr, Hr), boxes,
-                                               c_cams, drawn)
+                return self._coverage_of_boxes(view, window, boxes, c_cams, drawn)
+            U0, V0, Wr, Hr = self._ideal_region(window)
             ideal = self._render_ideal(view, U0, V0, Wr, Hr)
             for ball, cc, geometry in zip(self.balls, c_cams, drawn, strict=True):
                 self._fill_hole(ideal, U0, V0, cc, ball.radius, geometry)
@@ -585,6 +579,19 @@ class InHandCamera:
         weights = self._weights[:, rows, cols][:, sub[0], sub[1]]
         return sub, _resample(ideal.ravel(), Wr, taps, weights)
 
+    def _inside_ideal_region(self, window: Window, u0: int, u1: int, v0: int, v1: int) -> bool:
+        """Sure that ideal box [u0, u1] x [v0, v1] lies inside :meth:`_ideal_region` (cheap test).
+
+        Any footprint of the window bounds the region: the region starts at
+        or before it and ends at or after it (+2); the corner footprints are
+        the usual extremes. False only means "not sure".
+        """
+        r0, r1 = window.v0, window.v0 + window.height - 1
+        c0, c1 = window.u0, window.u0 + window.width - 1
+        iu, iv = self._iu, self._iv
+        return bool(u0 >= min(iu[r0, c0], iu[r1, c0]) and u1 <= max(iu[r0, c1], iu[r1, c1]) + 2
+                    and v0 >= min(iv[r0, c0], iv[r0, c1]) and v1 <= max(iv[r1, c0], iv[r1, c1]) + 2)
+
     def _ideal_region(self, window: Window) -> tuple[int, int, int, int]:
         """``(U0, V0, width, height)``: the ideal pixels the footprints of ``window`` cover."""
         r0, r1 = window.v0, window.v0 + window.height
@@ -601,7 +608,7 @@ class InHandCamera:
             V0, V1 = int(iv[r0:r1, c0:c1].min()), int(iv[r0:r1, c0:c1].max())
         return U0, V0, U1 - U0 + 3, V1 - V0 + 3
 
-    def _coverage_of_boxes(self, view, window: Window, region, boxes, c_cams, drawn):
+    def _coverage_of_boxes(self, view, window: Window, boxes, c_cams, drawn):
         """:meth:`_coverage` when the client holds only the balls: render their boxes alone.
 
         The tiny renderer pays per pixel and most of a frame is backdrop, so
@@ -611,11 +618,12 @@ class InHandCamera:
         the precomputed taps resamples the sensor rectangle that can see it.
         Sensor pixels whose footprint misses the box are exactly backdrop.
         """
-        U0, V0, Wr, Hr = region
-        u0 = max(U0, min(b[0] for b in boxes))
-        u1 = min(U0 + Wr - 1, max(b[1] for b in boxes))
-        v0 = max(V0, min(b[2] for b in boxes))
-        v1 = min(V0 + Hr - 1, max(b[3] for b in boxes))
+        u0, u1 = min(b[0] for b in boxes), max(b[1] for b in boxes)
+        v0, v1 = min(b[2] for b in boxes), max(b[3] for b in boxes)
+        if not self._inside_ideal_region(window, u0, u1, v0, v1):
+            U0, V0, Wr, Hr = self._ideal_region(window)
+            u0, u1 = max(U0, u0), min(U0 + Wr - 1, u1)
+            v0, v1 = max(V0, v0), min(V0 + Hr - 1, v1)
         if u0 > u1 or v0 > v1:
             return None, None
         index, grid, pad = self._index, self._grid, BOX_PAD
@@ -651,14 +659,11 @@ class InHandCamera:
         b0, b1 = max(0, v0 - 2 - index.V0), min(index.height - 1, v1 - index.V0)
         if a0 > a1 or b0 > b1:
             return None
-        lo, hi = np.minimum.reduce, np.maximum.reduce
-        box = (slice(b0, b1 + 1), slice(a0, a1 + 1))
-        r1 = int(hi(index.rmax[box], axis=None))
-        if r1 < 0:
+        r0, c0, r1, c1 = np.minimum.reduce(index.extremes[:, b0:b1 + 1, a0:a1 + 1],
+                                           axis=(1, 2)).tolist()
+        if r0 > -r1:
             return None
-        r0 = int(lo(index.rmin[box], axis=None))
-        c0 = int(lo(index.cmin[box], axis=None))
-        c1 = int(hi(index.cmax[box], axis=None))
+        r1, c1 = -r1, -c1
         r0, r1 = max(r0, window.v0), min(r1, window.v0 + window.height - 1)
         c0, c1 = max(c0, window.u0), min(c1, window.u0 + window.width - 1)
         if r0 > r1 or c0 > c1:
