@@ -376,6 +376,13 @@ class InHandCamera:
         self._noise = (self.noise_sigma * ndtri(p)).astype(np.float32)
         self._levels = np.clip(np.array([self.background]) + 0.5, 0, 255).astype(np.uint8)
         self._noisy_backdrop = np.clip((self._bg32 + self._noise) + np.float32(0.5), 0, 255).astype(np.uint8)
+        self._gain32 = np.float32(self.ball_level - self.background)
+        # Resampled coverage lies in [0, 1] (to float32 rounding): if every
+        # grey level it can give, noise included, is well inside 0..255,
+        # clipping is the identity and is skipped for rendered frames.
+        extreme = float(np.abs(self._noise).max()) + 1.0
+        self._no_clip = (min(self.background, self.ball_level) - extreme > 0
+                         and max(self.background, self.ball_level) + extreme < 255)
         self._bodies_seen = -1
         self._others_visible = True
 
@@ -471,7 +478,7 @@ class InHandCamera:
         """
         window = Window.full(self.camera) if window is None else window
         sub, coverage = self._coverage(CameraPose(R_world_cam, t_world_cam), window)
-        return self._sensor((window.height, window.width), sub, coverage, rng)
+        return self._sensor((window.height, window.width), sub, coverage, rng, rendered=True)
 
     def render_coverage(self, pose: CameraPose, window: Window | None = None) -> np.ndarray:
         """Noiseless distorted coverage: 1 where the ball covers a pixel, 0 on the backdrop.
@@ -491,8 +498,12 @@ class InHandCamera:
         full = tuple(slice(0, n) for n in coverage.shape)
         return self._sensor(coverage.shape, full, coverage, rng)
 
-    def _sensor(self, shape, sub, coverage, rng: np.random.Generator | None) -> np.ndarray:
+    def _sensor(self, shape, sub, coverage, rng: np.random.Generator | None,
+                rendered: bool = False) -> np.ndarray:
         """Grey levels: backdrop everywhere, ``coverage`` mapped into ``sub``; noise; uint8.
+
+        ``rendered``: ``coverage`` is this renderer's own resampled array (in
+        [0, 1], reused in place; no clipping needed if ``_no_clip``).
 
         Read noise comes from one uniform 16-bit draw per pixel
         (:func:`_uniform_u16`) looked up in a table of Gaussian quantiles
@@ -500,7 +511,7 @@ class InHandCamera:
         variates, and the backdrop's noisy grey levels are themselves a table
         lookup. Rounding is half up, as an ADC's.
         """
-        gain = np.float32(self.ball_level - self.background)
+        gain = self._gain32
         if rng is None or self.noise_sigma == 0:
             out = np.full(shape, self._levels[0], dtype=np.uint8)
             if sub is not None:
@@ -511,10 +522,16 @@ class InHandCamera:
         if sub is not None:
             # In place, in the order ((gain c + bg) + noise) + 1/2 of the backdrop table.
             grey = self._noise.take(draw[sub])
-            grey += np.multiply(coverage, gain, dtype=np.float32) + self._bg32
+            if rendered:
+                level = np.multiply(coverage, gain, out=coverage)
+                level += self._bg32
+            else:
+                level = np.multiply(coverage, gain, dtype=np.float32) + self._bg32
+            grey += level
             grey += np.float32(0.5)
-            np.minimum(grey, np.float32(255), out=grey)
-            np.maximum(grey, np.float32(0), out=grey)
+            if not (rendered and self._no_clip):
+                np.minimum(grey, np.float32(255), out=grey)
+                np.maximum(grey, np.float32(0), out=grey)
             out[sub] = grey
         return out
 
