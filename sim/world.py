@@ -264,6 +264,7 @@ class World:
             self._cmd_step = 0
             self._limit_hits = 0
             self._ball_traj = trajectories.fixed(DEFAULT_BALL)
+            self._ball_still = self._ball_placed = None
             self._ball = None
             self._renderer = None
             if cfg.render:
@@ -303,6 +304,10 @@ class World:
                                          check_standoff)
         self._ball_traj = traj
         self._ball_t0 = self.t
+        # A hanging ball made here is constant: its position is read once, and
+        # the render-client ball is moved only when that changes.
+        self._ball_still = None if isinstance(ball, Trajectory) else traj.position(0.0)
+        self._ball_placed = None
 
     def close(self) -> None:
         """Disconnect the PyBullet client (idempotent)."""
@@ -336,6 +341,8 @@ class World:
 
     def ball_position(self, t: float | None = None) -> np.ndarray:
         """True ball centre (m) at time t (default now)."""
+        if t is None and self._ball_still is not None:
+            return self._ball_still.copy()
         return self._ball_traj.position((self.t if t is None else t) - self._ball_t0)
 
     def ball_velocity(self, t: float | None = None) -> np.ndarray:
@@ -461,7 +468,9 @@ class World:
         """
         if self._renderer is None:
             return np.zeros((0, 0), dtype=np.uint8)
-        self._ball.move(self.ball_position())
+        if self._ball_still is None or self._ball_placed is not self._ball_still:
+            self._ball.move(self.ball_position())
+            self._ball_placed = self._ball_still
         R_wc, t_wc = self.camera_pose()
         return self._renderer.render(R_wc, t_wc, window, self._camera_rng)
 

@@ -220,3 +220,23 @@ def test_ball_render_check_meets_issue_thresholds():
     assert result["n_ball_positions"] == 3
     assert result["ball_centre_error_max_px"] <= THRESHOLDS["ball_centre_error_max_px"]
     assert result["ball_radius_error_max_rel"] <= THRESHOLDS["ball_radius_error_max_rel"]
+
+
+def test_hanging_ball_moves_when_set_and_positions_are_copies():
+    # The world caches a hanging ball's position and moves the render-client
+    # ball only when it changes: set_ball must still move what the camera sees.
+    config = WorldConfig(image_noise_std=0.0)
+    with World(config) as world:
+        cam = world.robot.camera
+        window = Window.around(cam, cam.cx, cam.cy, 96)
+        first = world.render(window)
+        p = world.truth.ball_position()
+        p[0] += 1.0  # a copy: the truth is unchanged
+        np.testing.assert_array_equal(world.truth.ball_position(), tr.DEFAULT_CENTRE)
+        np.testing.assert_array_equal(world.render(window), first)
+        world.set_ball(np.asarray(tr.DEFAULT_CENTRE) + [0.02, 0.0, 0.0])
+        np.testing.assert_allclose(world.truth.ball_position(), np.asarray(tr.DEFAULT_CENTRE) + [0.02, 0, 0])
+        # 2 cm at ~0.5 m is ~24 px along u: the blob's centroid moves right.
+        moved = world.render(window)
+        cols = np.nonzero(moved > 130)[1].mean() - np.nonzero(first > 130)[1].mean()
+        assert 15 < cols < 35
