@@ -52,10 +52,11 @@ class Window:
     @classmethod
     def around(cls, camera: Camera, u: float, v: float, size: int) -> Window:
         """A ``size`` x ``size`` window centred near pixel (u, v), shifted to stay on the sensor."""
+        # Plain scalars: this runs every frame, and numpy's per-call cost dominates here.
         size = int(min(size, camera.width, camera.height))
-        u0 = int(np.clip(round(u - size / 2), 0, camera.width - size))
-        v0 = int(np.clip(round(v - size / 2), 0, camera.height - size))
-        return cls(u0, v0, size, size)
+        u0 = min(max(round(float(u) - size / 2), 0), camera.width - size)
+        v0 = min(max(round(float(v) - size / 2), 0), camera.height - size)
+        return cls(int(u0), int(v0), size, size)
 
     def is_full(self, camera: Camera) -> bool:
         return (self.u0, self.v0, self.width, self.height) == (0, 0, camera.width, camera.height)
