@@ -17,6 +17,8 @@ Every function is vectorised over leading axes: ``q`` or ``P`` of shape
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from delta.errors import UnreachablePoseError
@@ -32,9 +34,35 @@ def _as_points(x: np.ndarray, name: str) -> np.ndarray:
     return x
 
 
+def _radial_of(phi: np.ndarray) -> np.ndarray:
+    u = np.stack([np.cos(phi), np.sin(phi), np.zeros(3)], axis=1)
+    u.setflags(write=False)
+    return u
+
+
+@lru_cache(maxsize=64)
+def _cached_radial(params: DeltaParams) -> np.ndarray:
+    # DeltaParams are immutable values hashed by identity, so their derived
+    # constants can be cached (these functions run every 8 ms in the loops).
+    return _radial_of(params.phi)
+
+
 def radial(params: DeltaParams) -> np.ndarray:
-    """Unit radial vector of each leg, shape (3, 3) (row i is leg i)."""
-    return np.stack([np.cos(params.phi), np.sin(params.phi), np.zeros(3)], axis=1)
+    """Unit radial vector of each leg, shape (3, 3) (row i is leg i); read-only.
+
+    ``params`` may be any object with a ``phi`` array (the calibration passes
+    light-weight tuples); only :class:`DeltaParams` results are cached.
+    """
+    if isinstance(params, DeltaParams):
+        return _cached_radial(params)
+    return _radial_of(params.phi)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (np.cross costs ~10x more for small inputs)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def elbows(params: DeltaParams, q: np.ndarray) -> np.ndarray:
@@ -75,18 +103,18 @@ def fk(params: DeltaParams, q: np.ndarray) -> np.ndarray:
     c1, c2, c3 = centres[..., 0, :], centres[..., 1, :], centres[..., 2, :]
     # Trilateration in the frame spanned by the three centres.
     d12 = c2 - c1
-    d = np.linalg.norm(d12, axis=-1)
+    d = np.sqrt(np.sum(d12 * d12, axis=-1))
     ex = d12 / d[..., None]
     d13 = c3 - c1
     i = np.sum(ex * d13, axis=-1)
     ey_raw = d13 - i[..., None] * ex
-    j = np.linalg.norm(ey_raw, axis=-1)
+    j = np.sqrt(np.sum(ey_raw * ey_raw, axis=-1))
     ey = ey_raw / j[..., None]
-    ez = np.cross(ex, ey)
+    ez = _cross(ex, ey)
     x = (r[0] ** 2 - r[1] ** 2 + d**2) / (2 * d)
     y = (r[0] ** 2 - r[2] ** 2 + i**2 + j**2) / (2 * j) - (i / j) * x
     z2 = r[0] ** 2 - x**2 - y**2
-    if np.any(z2 < 0):
+    if (z2 < 0).any():
         bad = np.unravel_index(np.argmin(z2), z2.shape) if z2.ndim else ()
         raise UnreachablePoseError(
             f"no assembly for q = {np.asarray(q)[bad].tolist()} rad: the three forearm spheres do not "
@@ -94,8 +122,8 @@ def fk(params: DeltaParams, q: np.ndarray) -> np.ndarray:
         )
     z = np.sqrt(z2)
     # Pick the solution with the larger robot-frame z (platform below the elbows).
-    sign = np.where(ez[..., 2] >= 0, 1.0, -1.0)
-    return c1 + x[..., None] * ex + y[..., None] * ey + (sign * z)[..., None] * ez
+    z = np.where(ez[..., 2] >= 0, z, -z)
+    return c1 + x[..., None] * ex + y[..., None] * ey + z[..., None] * ez
 
 
 def _leg_local(params: DeltaParams, P: np.ndarray):
@@ -109,7 +137,7 @@ def _leg_local(params: DeltaParams, P: np.ndarray):
     radial_p = c * px + s * py
     tangential_p = -s * px + c * py
     dx = radial_p + params.h - params.H
-    return dx, tangential_p, np.broadcast_to(pz, dx.shape)
+    return dx, tangential_p, pz
 
 
 def ik(params: DeltaParams, P: np.ndarray) -> np.ndarray:
@@ -123,7 +151,7 @@ def ik(params: DeltaParams, P: np.ndarray) -> np.ndarray:
     -------
     q : ndarray, shape (..., 3)
         The elbow-out branch (the one that contains the home pose q = 0),
-        wrapped to (-pi, pi].
+        wrapped to [-pi, pi].
 
     Raises
     ------
@@ -131,7 +159,7 @@ def ik(params: DeltaParams, P: np.ndarray) -> np.ndarray:
         When some leg cannot reach P (never returns NaN).
     """
     P = _as_points(P, "P")
-    if np.any(P[..., 2] <= 0):
+    if (P[..., 2] <= 0).any():
         raise UnreachablePoseError(
             f"P_z = {float(np.min(P[..., 2])):.4g} m is outside the workspace: the platform must be "
             "below the base plane (z > 0, robot z points down)"
@@ -140,9 +168,9 @@ def ik(params: DeltaParams, P: np.ndarray) -> np.ndarray:
     a, b = params.a, params.b
     # |B - C|^2 = b^2  <=>  dx cos(theta) + cz sin(theta) = K
     K = (a**2 + dx**2 + cy**2 + cz**2 - b**2) / (2 * a)
-    rho = np.hypot(dx, cz)
-    ratio = K / np.where(rho > 0, rho, 1.0)
-    if np.any(rho <= 0) or np.any(np.abs(ratio) > 1.0):
+    # rho > 0 always: cz = P_z > 0 was checked above.
+    ratio = K / np.sqrt(dx * dx + cz * cz)
+    if (np.abs(ratio) > 1.0).any():
         worst = np.max(np.abs(ratio))
         raise UnreachablePoseError(
             f"P = {np.asarray(P).reshape(-1, 3)[0].tolist() if P.ndim == 1 else 'batch'} m is outside "
@@ -151,7 +179,7 @@ def ik(params: DeltaParams, P: np.ndarray) -> np.ndarray:
         )
     theta = np.arctan2(cz, dx) - np.arccos(ratio)
     q = theta - params.theta0
-    return np.angle(np.exp(1j * q))
+    return q - (2 * np.pi) * np.round(q / (2 * np.pi))  # wrapped to [-pi, pi]
 
 
 def leg_vectors(params: DeltaParams, q: np.ndarray, P: np.ndarray | None = None) -> np.ndarray:
