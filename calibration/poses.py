@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from calibration.errors import PoseSelectionError
-from delta.camera import BALL_RADIUS, Camera, CameraMount
+from delta.camera import BALL_RADIUS, Camera, CameraMount, sphere_silhouette_pixels
 from delta.errors import UnreachablePoseError
 from delta.kinematics import ik
 from delta.params import DeltaParams
@@ -46,24 +46,6 @@ class PoseSet:
     singularity_distance: np.ndarray
 
 
-def silhouette_pixels(camera: Camera, c: np.ndarray, radius: float, n: int = 16) -> np.ndarray:
-    """Distorted pixels of ``n`` points of the ball's silhouette for centres c (m, (m, 3)) -> (m, n, 2)."""
-    c = np.atleast_2d(np.asarray(c, dtype=float))
-    d = np.linalg.norm(c, axis=1, keepdims=True)
-    axis = c / d
-    helper = np.where(np.abs(axis[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    e1 = np.cross(axis, helper)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(axis, e1)
-    tangent = np.sqrt(d**2 - radius**2)
-    centre = axis * tangent**2 / d
-    rad = radius * tangent / d
-    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
-    pts = centre[:, None, :] + rad[:, None, :] * (np.cos(t)[None, :, None] * e1[:, None, :]
-                                                  + np.sin(t)[None, :, None] * e2[:, None, :])
-    return camera.project(pts)
-
-
 def ball_visible(
     camera: Camera,
     mount: CameraMount,
@@ -82,7 +64,7 @@ def ball_visible(
     # and would make the distortion polynomial meaningless.
     ok &= np.hypot(c[:, 0], c[:, 1]) < 1.7 * c[:, 2]
     if np.any(ok):
-        px = silhouette_pixels(camera, c[ok], radius)
+        px = sphere_silhouette_pixels(camera, c[ok], radius, n=16)
         inside = ((px[..., 0] >= margin_px) & (px[..., 0] <= camera.width - 1 - margin_px)
                   & (px[..., 1] >= margin_px) & (px[..., 1] <= camera.height - 1 - margin_px))
         ok[np.flatnonzero(ok)] = np.all(inside, axis=1)

@@ -235,23 +235,26 @@ def sphere_ellipse(camera: Camera, center_cam: np.ndarray, radius: float = BALL_
 def sphere_silhouette_pixels(
     camera: Camera, center_cam: np.ndarray, radius: float = BALL_RADIUS, n: int = 720
 ) -> np.ndarray:
-    """n points of the sphere's silhouette in *distorted* pixels, shape (n, 2).
+    """n points of the sphere's silhouette in *distorted* pixels.
 
     Built from the 3-D tangent circle (exact), then projected with distortion.
+    Vectorised: centres of shape (..., 3) give points of shape (..., n, 2).
     """
     c = np.asarray(center_cam, dtype=float)
-    d = np.linalg.norm(c)
+    d = np.linalg.norm(c, axis=-1, keepdims=True)
     axis = c / d
+    # Any vector not parallel to the axis spans the circle's plane with it.
+    helper = np.where(np.abs(axis[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    e1 = np.cross(axis, helper)
+    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
+    e2 = np.cross(axis, e1)
     # Tangent circle: points at angle asin(R/d) from the axis, distance sqrt(d^2 - R^2).
     tangent_len = np.sqrt(d**2 - radius**2)
     circle_centre = axis * tangent_len**2 / d
     circle_radius = radius * tangent_len / d
-    helper = np.array([1.0, 0, 0]) if abs(axis[0]) < 0.9 else np.array([0, 1.0, 0])
-    e1 = np.cross(axis, helper)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(axis, e1)
     t = np.linspace(0, 2 * np.pi, n, endpoint=False)
-    pts = circle_centre + circle_radius * (np.cos(t)[:, None] * e1 + np.sin(t)[:, None] * e2)
+    ring = np.cos(t)[:, None] * e1[..., None, :] + np.sin(t)[:, None] * e2[..., None, :]
+    pts = circle_centre[..., None, :] + circle_radius[..., None, :] * ring
     return camera.project(pts)
 
 

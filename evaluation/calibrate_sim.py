@@ -40,7 +40,7 @@ import numpy as np
 
 from calibration.capture import CaptureSettings, capture, merge
 from calibration.data import CalibrationData
-from calibration.poses import silhouette_pixels
+from delta.camera import sphere_silhouette_pixels
 from delta.interfaces import Window
 from delta.params import DeltaParams
 
@@ -85,7 +85,7 @@ class StaticSceneRenderer:
             c = R.T @ (np.asarray(ball.position(), float) - t)
             if c[2] <= 2 * radius or np.hypot(c[0], c[1]) > 1.5 * c[2]:
                 return False  # let the real renderer decide
-            px = silhouette_pixels(self.camera, c[None], radius, n=32)[0]
+            px = sphere_silhouette_pixels(self.camera, c, radius, n=32)
             lo, hi = px.min(axis=0) - 8, px.max(axis=0) + 8
             if not (hi[0] < window.u0 or lo[0] > window.u0 + window.width - 1
                     or hi[1] < window.v0 or lo[1] > window.v0 + window.height - 1):
