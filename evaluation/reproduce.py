@@ -19,14 +19,12 @@ like results.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import os
 import shutil
 import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -35,6 +33,7 @@ from delta.errors import RobotenisError
 from delta.params import DeltaParams
 from evaluation.commands.common import load_params, write_json
 from evaluation.experiment import TrialResult, resolve_trajectory, run_trial
+from evaluation.parallel import process_pool
 from evaluation.table2 import LABELS, TipCell, table2_json, table2_markdown
 from evaluation.tip import tip_sums
 
@@ -106,13 +105,6 @@ def _run_job(job: _TrialJob) -> tuple[str, str, TrialResult]:
     return job.trajectory, job.label, result
 
 
-def _worker_init() -> None:
-    # Set before numpy is imported in the (spawned) worker: threaded BLAS on 2
-    # shared cores made a pool 2x slower than serial (DESIGN.md).
-    os.environ["OMP_NUM_THREADS"] = "1"
-    os.environ["OPENBLAS_NUM_THREADS"] = "1"
-
-
 def run_trials(jobs: Sequence[_TrialJob], workers: int,
                on_done: Callable[[str, str], None] | None = None) -> dict[str, dict[str, TrialResult]]:
     """Run trial jobs (in a pool when ``workers > 1``); results keyed [trajectory][label].
@@ -132,19 +124,9 @@ def run_trials(jobs: Sequence[_TrialJob], workers: int,
         for job in jobs:
             collect(_run_job(job))
     else:
-        env = {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
-        _worker_init()  # spawned workers inherit the environment at start
-        try:
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as pool:
-                for item in pool.map(_run_job, jobs):
-                    collect(item)
-        finally:
-            for k, v in env.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
+        with process_pool(workers) as pool:
+            for item in pool.map(_run_job, jobs):
+                collect(item)
     # Keep the caller's trajectory and label order.
     order = list(dict.fromkeys(j.trajectory for j in jobs))
     return {name: {label: results[name][label] for label in LABELS if label in results[name]}
