@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from calibration.errors import CalibrationDataError
+from delta.jsonio import read_json
 
 FORMAT = "robotenis-calibration-data"
 VERSION = 1
@@ -202,22 +203,11 @@ class CalibrationData:
             holds inconsistent or non-finite values.
         """
         path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise CalibrationDataError(f"cannot read calibration data {str(path)!r}: {exc.strerror}") from exc
-        try:
-            d = json.loads(text, parse_constant=_reject_constant)
-        except ValueError as exc:
-            raise CalibrationDataError(f"calibration data {str(path)!r} is not valid JSON: {exc}") from exc
+        d = read_json(path, CalibrationDataError, "calibration data")
         try:
             return cls.from_dict(d)
         except CalibrationDataError as exc:
             raise CalibrationDataError(f"calibration data {str(path)!r}: {exc}") from exc
-
-
-def _reject_constant(name: str) -> float:
-    raise ValueError(f"{name} is not allowed (values must be finite numbers)")
 
 
 def finite_or_none(x: float) -> float | None:

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from delta.errors import InvalidParamsError
+from delta.jsonio import read_json
 
 FIELDS = ("a", "b", "h", "theta0", "H", "phi")
 LENGTH_FIELDS = ("a", "b", "h", "H")
@@ -147,14 +148,7 @@ class DeltaParams:
     def from_json(cls, path: str | Path) -> DeltaParams:
         """Load a parameter file (JSON, SI units; see DESIGN.md)."""
         path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise InvalidParamsError(f"cannot read parameter file {str(path)!r}: {exc.strerror}") from exc
-        try:
-            data = json.loads(text, parse_constant=_reject_constant)
-        except (json.JSONDecodeError, ValueError) as exc:
-            raise InvalidParamsError(f"parameter file {str(path)!r} is not valid JSON: {exc}") from exc
+        data = read_json(path, InvalidParamsError, "parameter file")
         try:
             return cls.from_dict(data)
         except InvalidParamsError as exc:
@@ -215,6 +209,3 @@ def _check_free(free: Sequence[str]) -> None:
     if bad or len(set(free)) != len(free):
         raise InvalidParamsError(f"free fields must be distinct names from {list(FIELDS)}, got {list(free)}")
 
-
-def _reject_constant(name: str) -> float:
-    raise ValueError(f"{name} is not allowed in a parameter file (values must be finite numbers)")

@@ -8,7 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
-from evaluation.commands.common import add_robot_option, add_seed_option, load_params, write_json
+from evaluation.commands.common import (
+    add_robot_option,
+    add_seed_option,
+    int_at_least,
+    load_params,
+    write_json,
+)
 
 #: Rows of the text report: key, label, unit scale, unit.
 _ROWS = (
@@ -22,16 +28,6 @@ _ROWS = (
     ("fast_accel_max_mps2", "fast move: peak acceleration", 1.0, "m/s^2"),
     ("fast_fk_error_max_m", "fast move: physics vs FK (max)", 1e3, "mm"),
 )
-
-
-def _at_least_50(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 50:
-        raise argparse.ArgumentTypeError(f"must be at least 50 (issue 3), got {value}")
-    return value
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -48,7 +44,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     add_robot_option(p)
     add_seed_option(p)
-    p.add_argument("--poses", type=_at_least_50, default=50, metavar="N",
+    p.add_argument("--poses", type=int_at_least(50, "the check needs at least 50 static poses"),
+                   default=50, metavar="N",
                    help="static poses (default 50, at least 50)")
     p.add_argument("--no-ball", action="store_true", help="skip the rendered-ball check")
     p.add_argument("--json", action="store_true", help="print JSON (SI units) instead of text")
