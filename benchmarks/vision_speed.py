@@ -31,7 +31,8 @@ import numpy as np
 
 from controller.vision import measure_ball
 from controller.vision.conic import robust_fit
-from controller.vision.detect import as_grey, scan_edges
+from controller.vision.detect import as_grey
+from controller.vision.edges import scan_edges
 from controller.vision.exact import cone_from_conic, sphere_from_cone
 from controller.vision.measure import undistort_points
 from controller.vision.paper import measure_paper

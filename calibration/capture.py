@@ -6,9 +6,10 @@ For each planned pose (joint targets from the *nominal* inverse kinematics):
    reference and its slope once per camera frame;
 2. wait until the resolvers stop changing (settled);
 3. find the ball in one full frame, then average ``n_images`` frames read out
-   through a window around it (``controller.vision.measure_ball``); frames the
-   vision rejects or flags are not used, outliers beyond 5 robust sigmas
-   neither (as :mod:`controller.vision.average` does);
+   through a window around it (``controller.vision.measure_ball`` for the
+   first, the rest measured together by ``controller.vision.measure_still``);
+   frames the vision rejects or flags are not used, outliers beyond 5 robust
+   sigmas neither (as :mod:`controller.vision.average` does);
 4. store the raw result: mean resolver readings and their spread, mean ball
    centre in the camera frame and its per-frame covariance, frames used.
 
@@ -24,7 +25,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -36,6 +37,8 @@ from delta.interfaces import Frame, RobotInterface, Window
 
 #: A measurement function: a frame -> ball centre in the camera frame (m, (3,)),
 #: plus the ideal-pixel ellipse semi-major axis (px); raises on a bad frame.
+#: It may also have ``many(frames) -> list[ndarray | None]`` for the frames of
+#: one still pose (see :class:`VisionMeasure`).
 Measure = Callable[[Frame], "tuple[np.ndarray, float]"]
 
 
@@ -82,17 +85,59 @@ class CaptureSettings:
             raise ValueError(f"max_joint_speed must be positive (rad/s), got {self.max_joint_speed}")
 
 
-def vision_measure(camera, radius: float = BALL_RADIUS, method: str = "exact") -> Measure:
-    """A :data:`Measure` backed by ``controller.vision.measure_ball``; flagged frames raise."""
-    from controller.vision import VisionError, measure_ball
+class VisionMeasure:
+    """A :data:`Measure` backed by :mod:`controller.vision`; flagged frames raise.
 
-    def measure(frame: Frame) -> tuple[np.ndarray, float]:
-        m = measure_ball(frame.image, camera, radius, method=method, roi=frame.window)
+    Its :meth:`many` measures the frames of a still pose together
+    (:func:`controller.vision.measure_still`, a fraction of the per-frame cost).
+    """
+
+    def __init__(self, camera, radius: float = BALL_RADIUS, method: str = "exact") -> None:
+        self.camera, self.radius, self.method = camera, radius, method
+
+    def __call__(self, frame: Frame) -> tuple[np.ndarray, float]:
+        from controller.vision import VisionError, measure_ball
+
+        m = measure_ball(frame.image, self.camera, self.radius, method=self.method, roi=frame.window)
         if not m.ok:
             raise VisionError("flagged: " + ", ".join(m.flags))
         return m.position, m.ellipse.semi_major
 
-    return measure
+    def many(self, frames: Sequence[Frame]) -> list[np.ndarray | None]:
+        """Ball centres (m, camera frame) of frames of one window of a still ball; None: unusable."""
+        from controller.vision import BallMeasurement, measure_still
+
+        results = measure_still([f.image for f in frames], self.camera, self.radius, method=self.method,
+                                roi=frames[0].window)
+        return [r.position if isinstance(r, BallMeasurement) and r.ok else None for r in results]
+
+
+def vision_measure(camera, radius: float = BALL_RADIUS, method: str = "exact") -> VisionMeasure:
+    """The default :data:`Measure`: :class:`VisionMeasure`."""
+    return VisionMeasure(camera, radius, method)
+
+
+def _measure_still(measure: Measure, frames: Sequence[Frame],
+                   errors: tuple[type[BaseException], ...]) -> list[np.ndarray | None]:
+    """Each frame's ball centre (None: rejected), with ``measure.many`` when the measure has it.
+
+    Frames of one still pose and window may be measured together; a measure
+    without ``many`` is called frame by frame, and a frame it raises
+    ``errors`` on is rejected. ``many`` raising ``errors`` rejects them all.
+    """
+    many = getattr(measure, "many", None)
+    if many is not None:
+        try:
+            return list(many(frames))
+        except errors:
+            return [None] * len(frames)
+    out: list[np.ndarray | None] = []
+    for frame in frames:
+        try:
+            out.append(measure(frame)[0])
+        except errors:
+            out.append(None)
+    return out
 
 
 def _vision_errors() -> tuple[type[BaseException], ...]:
@@ -172,19 +217,14 @@ class _Session:
             pos, semi = self.measure(frame)
         except self.errors as exc:
             return None, f"ball not visible in the full frame: {exc}"
-        positions, qs = [pos], [np.asarray(frame.q, dtype=float)]
-        rejected = 0
+        qs = [np.asarray(frame.q, dtype=float)]
         window = self._window_for(pos, semi)
-        for _ in range(n - 1):
-            frame = self.robot.next_frame(window)
-            self.stats.frames_measuring += 1
-            qs.append(np.asarray(frame.q, dtype=float))
-            try:
-                p, _ = self.measure(frame)
-            except self.errors:
-                rejected += 1
-                continue
-            positions.append(p)
+        frames = [self.robot.next_frame(window) for _ in range(n - 1)]
+        self.stats.frames_measuring += len(frames)
+        qs += [np.asarray(f.q, dtype=float) for f in frames]
+        measured = _measure_still(self.measure, frames, self.errors) if frames else []
+        positions = [pos, *(p for p in measured if p is not None)]
+        rejected = len(measured) + 1 - len(positions)
         P = np.array(positions)
         med = np.median(P, axis=0)
         mad = 1.4826 * np.median(np.abs(P - med), axis=0)

@@ -3,6 +3,8 @@
 ``measure_ball(image, camera, radius, method="exact"|"paper"|"naive", roi=None)``
 returns a :class:`BallMeasurement` (``.position``: ball centre in the camera
 frame, m) or raises a :class:`VisionError` — never a silently wrong number.
+``measure_still`` measures many frames of a still ball together (faster per
+frame); ``measure_many`` averages them into one position with its spread.
 """
 
 from controller.vision.average import AveragedMeasurement, average_measurements, measure_many
@@ -16,6 +18,7 @@ from controller.vision.errors import (
     VisionError,
 )
 from controller.vision.measure import METHODS, BallMeasurement, measure_ball, undistort_points
+from controller.vision.still import measure_still
 
 __all__ = [
     "METHODS",
@@ -31,5 +34,6 @@ __all__ = [
     "average_measurements",
     "measure_ball",
     "measure_many",
+    "measure_still",
     "undistort_points",
 ]

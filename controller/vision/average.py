@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.vision.errors import BallNotVisibleError, VisionError
-from controller.vision.measure import BallMeasurement, measure_ball
+from controller.vision.measure import BallMeasurement
+from controller.vision.still import measure_still
 from delta.camera import Camera
 from delta.interfaces import Window
 
@@ -90,11 +91,13 @@ def measure_many(
     method: str = "exact",
     roi: Window | None = None,
 ) -> AveragedMeasurement:
-    """Measure each image (all from one window) and average; frames that raise are rejected."""
-    results: list[BallMeasurement | None] = []
-    for img in images:
-        try:
-            results.append(measure_ball(img, camera, radius, method=method, roi=roi))
-        except VisionError:
-            results.append(None)
-    return average_measurements(results)
+    """Measure each image (all from one window, of a still ball) and average.
+
+    Frames whose measurement raises are rejected. The frames are measured
+    together (:func:`controller.vision.still.measure_still`); images of a
+    ball that moves by more than about 2 px between frames need
+    :func:`measure_ball` per frame and :func:`average_measurements` instead.
+    """
+    results = measure_still(list(images) if not isinstance(images, np.ndarray) else images,
+                            camera, radius, method=method, roi=roi)
+    return average_measurements([None if isinstance(r, VisionError) else r for r in results])

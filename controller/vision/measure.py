@@ -10,7 +10,8 @@ import cv2
 import numpy as np
 
 from controller.vision.conic import MAX_OUTLIER_FRACTION, ellipse_of, robust_fit
-from controller.vision.detect import as_grey, scan_edges
+from controller.vision.detect import as_grey
+from controller.vision.edges import scan_edges
 from controller.vision.errors import BallOccludedError, InvalidImageError, UnknownMethodError
 from controller.vision.exact import cone_from_conic, sphere_from_cone
 from controller.vision.naive import measure_naive
@@ -182,23 +183,39 @@ def measure_ball(
     """
     if method not in METHODS:
         raise UnknownMethodError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    radius = check_radius(radius)
+    grey = as_grey(image, camera, roi)
+    offset = (roi.u0, roi.v0) if roi is not None else (0, 0)
+    scan = scan_edges(grey, offset)
+    return measure_edge_points(undistort_points(scan.points, camera), scan.n_rays, camera, radius, method)
+
+
+def check_radius(radius) -> float:
+    """``radius`` as a positive finite float (m), or InvalidImageError."""
     try:
         r_m = float(radius)
     except (TypeError, ValueError):
         r_m = math.nan
     if not (math.isfinite(r_m) and r_m > 0):
         raise InvalidImageError(f"ball radius must be a positive number of metres, got {radius!r}")
-    radius = r_m
-    grey = as_grey(image, camera, roi)
-    offset = (roi.u0, roi.v0) if roi is not None else (0, 0)
-    scan = scan_edges(grey, offset)
-    ideal = undistort_points(scan.points, camera)
+    return r_m
+
+
+def measure_edge_points(ideal: np.ndarray, n_rays: int, camera: Camera, radius: float,
+                        method: str = "exact") -> BallMeasurement:
+    """The ball's measurement from its undistorted edge points (n, 2; ideal full-sensor px).
+
+    ``n_rays`` is the number of rays the edge scan cast (the points it found
+    count against it). Fits the ellipse, back-projects it and checks the
+    result as :func:`measure_ball` does; raises the same
+    :class:`BallOccludedError`.
+    """
     fit = robust_fit(ideal)
     n_used = int(np.count_nonzero(fit.inliers))
-    n_rejected = scan.n_rays - n_used
-    if n_rejected > MAX_OUTLIER_FRACTION * scan.n_rays:
+    n_rejected = n_rays - n_used
+    if n_rejected > MAX_OUTLIER_FRACTION * n_rays:
         raise BallOccludedError(
-            f"{n_rejected} of {scan.n_rays} edge rays do not fit one ellipse "
+            f"{n_rejected} of {n_rays} edge rays do not fit one ellipse "
             f"(limit {MAX_OUTLIER_FRACTION:.0%}): the ball is occluded, merged with something or not round"
         )
     cone = cone_from_conic(fit.conic, camera)
@@ -217,8 +234,8 @@ def measure_ball(
     else:
         position = measure_naive(ellipse, camera, radius)
     flags = []
-    if n_rejected > FLAG_OUTLIER_FRACTION * scan.n_rays:
-        flags.append(f"{n_rejected} of {scan.n_rays} edge rays rejected (partly occluded or specular?)")
+    if n_rejected > FLAG_OUTLIER_FRACTION * n_rays:
+        flags.append(f"{n_rejected} of {n_rays} edge rays rejected (partly occluded or specular?)")
     if fit.rms > FLAG_RMS_PX:
         flags.append(f"edge residual {fit.rms:.3f} px RMS > {FLAG_RMS_PX} px")
     noise_scale = min(fit.rms, FLAG_RMS_PX) / (ellipse.equivalent_radius * math.sqrt(n_used))
@@ -230,6 +247,6 @@ def measure_ball(
         )
     return BallMeasurement(
         position=position, method=method, ellipse=ellipse, edge_points=ideal[fit.inliers],
-        residual_rms=fit.rms, n_rays=scan.n_rays, n_rejected=n_rejected, asymmetry=asymmetry,
+        residual_rms=fit.rms, n_rays=n_rays, n_rejected=n_rejected, asymmetry=asymmetry,
         flags=tuple(flags),
     )

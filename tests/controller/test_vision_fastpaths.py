@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 import pytest
 
-from controller.vision.detect import _WDW_RANGE, _WEIGHTS, _WINDOW_MIDS, EDGE_WINDOW_SAMPLES
+from controller.vision.edges import _WDW_RANGE, _WEIGHTS, _WINDOW_MIDS, EDGE_WINDOW_SAMPLES
 from controller.vision.errors import BallOccludedError
 from controller.vision.exact import sphere_from_cone
 from controller.vision.measure import UNDISTORT_TOL_PX, undistort_iterations, undistort_points

@@ -1,0 +1,426 @@
+"""Sub-pixel edge points of the ball along rays from its first ellipse.
+
+Rays from the centre of the blob's first ellipse (:func:`controller.vision.detect.find_blob`)
+are sampled across the expected edge with one ``cv2.remap`` per image
+(bilinear); on each ray the outermost crossing of that ray's own
+(inside + outside) / 2 level locates the edge, and the integral of the
+normalised profile around it places it to a small fraction of a pixel; a
+curvature term undoes the inward shift that blur gives a curved edge. Rays
+whose levels are far from the others' (a specular spot, an occluder, a
+neighbouring object) are dropped.
+
+:func:`scan_edges` does this for one image; :func:`scan_edges_still` for a
+stack of images of a *still* ball (the frames a calibration averages): the
+blob and its rays are found once, on the stack's mean image, and the edge
+arithmetic runs on all frames at once, so a frame costs a fraction of a
+separate scan. Each frame still gets its own edge points, levels, blur
+estimate and ray rejection.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import cv2
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+from controller.vision.detect import Blob, find_blob
+from controller.vision.errors import InvalidImageError
+
+#: Half-length (px) of each edge profile either side of the initial ellipse.
+PROFILE_HALF_LENGTH = 5.0
+#: Largest half-width (samples) of the window the edge "ink" is integrated
+#: over, and the one the spread is measured in: 3 px, enough for spreads up to
+#: sigma ~1 px (the PyBullet renderer's far-ball rim ramp measures 1.3 px^2;
+#: ink and variance converge from +-3 px on).
+EDGE_WINDOW_SAMPLES = 12
+#: The window actually used spans +-this many spreads (sigma, measured)...
+EDGE_WINDOW_SIGMAS = 3.5
+#: ...but at least +-2 px (8 samples), as for a sharp, area-sampled edge.
+EDGE_WINDOW_MIN_SAMPLES = 8
+#: Variance (px^2) of the blur between the scene and the sampled profiles of
+#: an ideal area-sampling sensor: pixel area (box, 1/12) plus bilinear
+#: interpolation (tent, 1/6). The default measures it from the image instead.
+EDGE_BLUR_VARIANCE = 1.0 / 12.0 + 1.0 / 6.0
+#: Spacing (px) of the samples along a profile.
+PROFILE_STEP = 0.25
+_STEPS = np.arange(-PROFILE_HALF_LENGTH, PROFILE_HALF_LENGTH + 1e-9, PROFILE_STEP)
+_WINDOW_OFFSETS = np.arange(2 * EDGE_WINDOW_SAMPLES + 2)
+_WINDOW_MIDS = (_WINDOW_OFFSETS[:-1] + 0.5) * PROFILE_STEP
+#: Rays whose inside level differs from its neighbours' (or whose outside level
+#: differs from the background) by more than this fraction of the contrast are
+#: dropped (specular spot, occluder).
+LEVEL_OUTLIER_FRACTION = 0.15
+
+
+@dataclass(frozen=True)
+class EdgeScan:
+    """The ball's edge as found in one image.
+
+    Attributes
+    ----------
+    points : ndarray, shape (n, 2)
+        Sub-pixel edge points in *distorted* full-sensor pixels.
+    n_rays : int
+        Rays cast; ``n_rays - len(points)`` were dropped.
+    polarity : int
+        +1 for a ball brighter than the background, -1 for darker.
+    background, foreground : float
+        Local grey levels around and inside the blob.
+    noise_sigma : float
+        Robust estimate of the background noise (grey levels).
+    blob_center : ndarray, shape (2,)
+        Centroid of the thresholded blob (distorted full-sensor px).
+    blob_radius : float
+        sqrt(area / pi) of the thresholded blob (px).
+    blur_variance : float
+        Variance (px^2) of the edge spread used for the curvature correction.
+    """
+
+    points: np.ndarray
+    n_rays: int
+    polarity: int
+    background: float
+    foreground: float
+    noise_sigma: float
+    blob_center: np.ndarray
+    blob_radius: float
+    blur_variance: float
+
+
+
+@dataclass(frozen=True)
+class StillEdgeScan:
+    """The ball's edge in each of a stack of images of a still ball.
+
+    Attributes
+    ----------
+    points : ndarray, shape (m, 2)
+        Sub-pixel edge points of all frames, frame after frame, in
+        *distorted* full-sensor pixels.
+    frame : ndarray of int, shape (m,)
+        The frame (index into the stack) of each point, ascending.
+    n_rays : int
+        Rays cast per frame.
+    blur_variance : ndarray, shape (N,)
+        Each frame's edge spread (px^2; NaN for a frame with no edge point).
+    blob : Blob
+        The blob found in the stack's mean image (coordinates of its patch).
+    """
+
+    points: np.ndarray
+    frame: np.ndarray
+    n_rays: int
+    blur_variance: np.ndarray
+    blob: Blob
+
+    def split(self, values: np.ndarray | None = None) -> list[np.ndarray]:
+        """``values`` (default: ``points``), shape (m, ...), split into one array per frame."""
+        values = self.points if values is None else values
+        n = len(self.blur_variance)
+        return np.split(values, np.searchsorted(self.frame, np.arange(1, n)))
+
+
+#: Trapezoid-rule weights of the widest integration window (2 * EDGE_WINDOW_SAMPLES + 2 samples).
+_N_WINDOW = 2 * EDGE_WINDOW_SAMPLES + 2
+
+
+#: Integration half-widths (samples) the edge window can take.
+_WDW_RANGE = range(EDGE_WINDOW_MIN_SAMPLES, EDGE_WINDOW_SAMPLES + 1)
+
+
+def _window_weights() -> np.ndarray:
+    """Weights (float64, shape (_N_WINDOW, n_wdw + 3)) turning a ray's widest window into moments.
+
+    The window's samples are taken *outermost first*. Columns: the
+    trapezoid-rule "ink" (in samples) over the central ``2 wdw + 2`` samples
+    for each ``wdw`` in ``_WDW_RANGE``, then the sums ``sum_i drop_i m_i^p``
+    (p = 0, 1, 2) of the profile's drop per sample (``drop_i = seg_i -
+    seg_(i+1)``, inner samples first) times the power of the drop's position
+    ``m_i`` (px, from the window's innermost sample), rewritten as weights on
+    the samples themselves (summation by parts), so one matrix product gives
+    all of them. The drop columns sum to zero, so a constant level does not
+    change them; the ink columns sum to ``2 wdw + 1``.
+    """
+    w = np.zeros((_N_WINDOW, len(_WDW_RANGE) + 3))
+    for j, wdw in enumerate(_WDW_RANGE):
+        lo = EDGE_WINDOW_SAMPLES - wdw
+        w[lo : lo + 2 * wdw + 2, j] = 1.0
+        w[lo, j] = w[lo + 2 * wdw + 1, j] = 0.5
+    for p in range(3):
+        mp = _WINDOW_MIDS**p
+        w[:-1, len(_WDW_RANGE) + p] += mp
+        w[1:, len(_WDW_RANGE) + p] -= mp
+    out = np.ascontiguousarray(w[::-1])  # outermost sample first, as the profiles are
+    out.setflags(write=False)
+    return out
+
+
+_WEIGHTS = _window_weights()
+
+
+def _upper_medians(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Per row of ``values`` (N, R), the upper middle of its ``valid`` entries (NaN: none valid).
+
+    For one row this is ``np.partition(v, n // 2)[n // 2]``, the element the
+    single-image scan takes (``np.median`` would average the middle pair).
+    """
+    counts = valid.sum(axis=1)
+    ordered = np.sort(np.where(valid, values, np.inf), axis=1)
+    med = np.take_along_axis(ordered, np.minimum(counts // 2, values.shape[1] - 1)[:, None], axis=1)[:, 0]
+    return np.where(counts > 0, med, np.nan)
+
+
+def _profile_variances(moments: np.ndarray, edge: np.ndarray) -> np.ndarray:
+    """Each ray's edge-spread variance (px^2) in its integration window, shape (m,).
+
+    ``moments`` holds each ray's drop sums ``sum drop m^p`` (p = 0, 1, 2,
+    columns; see :func:`_window_weights`) and ``edge`` the edge's distance
+    from the window's first sample (px). The spread function is the drop of
+    the profile per sample; its second moment about the edge is the variance
+    of the blur (optics, pixel area, renderer anti-aliasing) plus that of the
+    bilinear sampling.
+    """
+    s0 = moments[:, 0]
+    return (moments[:, 2] - edge * (2 * moments[:, 1] - edge * s0)) / np.maximum(s0, 1e-6)
+
+
+@lru_cache(maxsize=64)
+def _ray_table(n_rays: int) -> tuple[np.ndarray, ...]:
+    """Per-ray constants of ``n_rays`` equally spaced rays (all read-only).
+
+    Returns the directions ``(cos t, sin t)`` (2, n), ``cos 2t`` and
+    ``sin 2t`` (n,) and the sample offsets along each ray in x and y,
+    *outermost first* (``_STEPS[::-1] * cos t``, ``... * sin t``, float32,
+    shape (2, n, len(_STEPS))): the remap maps are these plus each ray's
+    point on the initial ellipse.
+    """
+    t = np.linspace(0.0, 2 * np.pi, n_rays, endpoint=False)
+    dirs = np.array([np.cos(t), np.sin(t)])
+    c2, s2 = np.cos(2 * t), np.sin(2 * t)
+    offsets = (_STEPS[::-1][None, None, :] * dirs[:, :, None]).astype(np.float32)
+    out = (dirs, c2, s2, offsets)
+    for arr in out:
+        arr.setflags(write=False)
+    return out
+
+
+_LEVELS = np.zeros((2, len(_STEPS)))
+_LEVELS[0, -4:] = 0.25  # inside: the innermost 4 samples (last, outermost first)
+_LEVELS[1, :4] = 0.25  # outside: the outermost 4
+#: Per polarity: the weights giving (inside, outside) levels, signed so that the ball is brighter.
+_SIGNED_LEVELS = {1: _LEVELS, -1: -_LEVELS}
+
+
+@dataclass(frozen=True)
+class _Rays:
+    """Rays from a blob's first ellipse: where they sample and what the edge arithmetic needs."""
+
+    blob: Blob
+    n: int
+    dirs: np.ndarray  # (2, R) unit directions
+    cos2: np.ndarray  # (R,) cos 2(t - phi)
+    r_exp: np.ndarray  # (R,) the first ellipse's radius along each ray (px)
+    map_x: np.ndarray  # (R, S) float32 sample positions in the patch, outermost first
+    map_y: np.ndarray
+
+
+def _rays(blob: Blob, n_rays: int | None) -> _Rays:
+    """About one ray per pixel of the first ellipse's circumference (48..256), unless given."""
+    semi_a, semi_b = blob.semi_major, blob.semi_minor
+    if n_rays is None:
+        n_rays = min(max(int(math.pi * (semi_a + semi_b)), 48), 256)
+    dirs, c2, s2, offsets = _ray_table(n_rays)
+    # The initial ellipse in polar form about its centre: r^-2 = (cos(t - phi) / a)^2 +
+    # (sin(t - phi) / b)^2, written with cos 2(t - phi) (one table, fewer array ops).
+    ia2, ib2 = 1.0 / (semi_a * semi_a), 1.0 / (semi_b * semi_b)
+    cos2 = c2 * math.cos(2 * blob.angle) + s2 * math.sin(2 * blob.angle)
+    r_exp = 1.0 / np.sqrt((ia2 + ib2) / 2 + ((ia2 - ib2) / 2) * cos2)
+    on_ellipse = r_exp * dirs + np.array([[blob.cx], [blob.cy]])  # (2, R)
+    maps = offsets + on_ellipse.astype(np.float32)[:, :, None]
+    return _Rays(blob=blob, n=n_rays, dirs=dirs, cos2=cos2, r_exp=r_exp, map_x=maps[0], map_y=maps[1])
+
+
+def _sample(patch: np.ndarray, rays: _Rays, out: np.ndarray | None = None) -> np.ndarray:
+    """Bilinear samples (uint8, (R, S)) of ``patch`` along the rays, outermost first."""
+    return cv2.remap(patch, rays.map_x, rays.map_y, cv2.INTER_LINEAR, dst=out,
+                     borderMode=cv2.BORDER_REPLICATE)
+
+
+def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int],
+           blur_variance: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Edge points of each frame's profiles ``prof`` (float64, shape (N, R, S)).
+
+    Returns the points (m, 2; distorted full-sensor px), the flat index
+    ``frame * R + ray`` of each (ascending) and each frame's blur variance
+    (N,; px^2, NaN where no ray is usable).
+    """
+    blob = rays.blob
+    polarity, bg = blob.polarity, blob.background
+    n_frames, n_rays, n = prof.shape
+    # Levels with the ball's polarity (+: ball brighter), (N, R) each; the
+    # normalised profile (prof - outside) / (inside - outside) does not depend on it.
+    levels = prof @ _SIGNED_LEVELS[polarity].T
+    inside, outside = levels[..., 0], levels[..., 1]
+    contrast = polarity * (blob.foreground - bg)
+    span = inside - outside
+    # Drop rays whose levels are off (specular spot, occluder, neighbour):
+    # inside levels against their 8 neighbours' (around the circle) so that smooth shading passes.
+    local = uniform_filter1d(inside, 9, axis=1, mode="wrap")
+    tol = LEVEL_OUTLIER_FRACTION * contrast
+    # 0 outside .. 1 inside, with each ray's own levels (robust to shading):
+    # the first (outermost) sample above the half level, found on the raw
+    # profile against each ray's half level.
+    span_c = np.maximum(span, 1e-3)
+    half = outside + 0.5 * span_c
+    above = prof > half[..., None] if polarity > 0 else prof < (-half)[..., None]
+    kr = np.argmax(above, axis=2)  # no crossing: 0, which fails the window check below
+    wmax = EDGE_WINDOW_SAMPLES
+    good = ((np.abs(inside - local) < tol) & (np.abs(outside - polarity * bg) < tol) & (span > 0.5 * contrast)
+            & (kr > wmax) & (kr < n - wmax))
+    rows = np.flatnonzero(good)
+    frame = rows // n_rays
+    ray = rows - frame * n_rays
+    kr = kr.ravel()[rows]
+    # The widest window around each crossing (outermost sample first) and
+    # its moments (see _window_weights), normalised afterwards (they are
+    # linear in the profile): 0 outside .. 1 inside, each ray's own levels.
+    # (a strided view of every window position; indexing it copies only the rows' windows)
+    flat = prof.reshape(n_frames * n_rays, n)
+    windows = np.ndarray((len(flat), n - _N_WINDOW + 1, _N_WINDOW), flat.dtype, flat,
+                         strides=(flat.strides[0], flat.strides[1], flat.strides[1]))
+    seg = windows[rows, kr - (wmax + 1)]
+    mom = seg @ _WEIGHTS
+    inv_span = polarity / span_c.ravel()[rows]  # 1 / (raw inside - raw outside)
+    # (Polarity folded in: raw profiles go with raw levels.)
+    out_rows = polarity * outside.ravel()[rows]
+    # The edge is where a sharp step would put the same "ink": the integral of
+    # the normalised profile over a window around the crossing (trapezoid
+    # rule). Unlike the half-level crossing it has no error that depends on
+    # the edge's sub-pixel phase (up to 0.09 px for box-sampled pixels).
+    # First over the widest window, to measure the edge's spread (each frame's
+    # median over its rays; the step itself spreads over one sample: its own
+    # variance is removed)...
+    j_max = len(_WDW_RANGE) - 1
+    if blur_variance is None:
+        ink = PROFILE_STEP * (mom[:, j_max] - (2 * wmax + 1) * out_rows) * inv_span
+        var = _profile_variances(mom[:, j_max + 1 :] * inv_span[:, None], ink)
+        if n_frames == 1:
+            med = np.array([np.partition(var, len(var) // 2)[len(var) // 2] if len(var) else np.nan])
+        else:
+            per_ray = np.zeros((n_frames, n_rays))
+            per_ray.ravel()[rows] = var
+            med = _upper_medians(per_ray, good)
+        blur = np.maximum(med - PROFILE_STEP**2 / 12, 0.0)
+    else:
+        blur = np.full(n_frames, float(blur_variance))
+    # ...then over +-EDGE_WINDOW_SIGMAS spreads: wide enough to hold all the
+    # ink, no wider (every extra sample adds noise).
+    wdw_frame = np.clip(np.ceil(EDGE_WINDOW_SIGMAS * np.sqrt(np.nan_to_num(blur)) / PROFILE_STEP),
+                        EDGE_WINDOW_MIN_SAMPLES, wmax).astype(int)
+    wdw, blur_rows = wdw_frame[frame], blur[frame]
+    ink = PROFILE_STEP * (mom[np.arange(len(rows)), wdw - EDGE_WINDOW_MIN_SAMPLES]
+                          - (2 * wdw + 1) * out_rows) * inv_span
+    # The window starts (n - 1 - kr) - wdw samples (inwards) from the ray's first sample.
+    rr = rays.r_exp[ray]
+    r_ink = rr + (ink + ((n - 1 - wdw) * PROFILE_STEP - PROFILE_HALF_LENGTH) - PROFILE_STEP * kr)
+    # Blur moves a curved edge inwards by var / (2 rho), rho the radius of
+    # curvature (of the initial ellipse, at the ray's point): put it back.
+    # rho = (r^2 (a^2 sin^2(t - phi) / b^2 + b^2 cos^2(t - phi) / a^2))^1.5 / (a b).
+    semi_a, semi_b = blob.semi_major, blob.semi_minor
+    ab, ba = semi_a / semi_b, semi_b / semi_a
+    u = rr * rr * ((ab * ab + ba * ba) / 2 + ((ba * ba - ab * ab) / 2) * rays.cos2[ray])
+    r_edge = r_ink + (0.5 * blur_rows * semi_a * semi_b) / (u * np.sqrt(u))
+    pts = np.empty((len(rows), 2))
+    pts[:, 0] = r_edge * rays.dirs[0][ray] + (blob.cx + blob.x0 + offset[0])
+    pts[:, 1] = r_edge * rays.dirs[1][ray] + (blob.cy + blob.y0 + offset[1])
+    return pts, rows, blur
+
+
+def scan_edges(
+    grey: np.ndarray,
+    offset: tuple[int, int] = (0, 0),
+    n_rays: int | None = None,
+    blur_variance: float | None = None,
+) -> EdgeScan:
+    """Sub-pixel edge points of the single ball in ``grey``.
+
+    Parameters
+    ----------
+    grey : ndarray, uint8, shape (H, W)
+        A validated grey image (see :func:`controller.vision.detect.as_grey`).
+    offset : (int, int)
+        Full-sensor pixel (u0, v0) of ``grey[0, 0]``.
+    n_rays : int or None
+        Number of rays; None picks about one per pixel of circumference.
+    blur_variance : float or None
+        Variance (px^2) of the image blur plus bilinear sampling, for the
+        curvature correction of the edge; None measures it from the edge
+        profiles themselves (their second moment), so the correction fits
+        whatever optics or renderer made the image.
+
+    Raises
+    ------
+    BallNotVisibleError, MultipleBlobsError, BallTouchesBorderError
+        See :mod:`controller.vision.detect`.
+    """
+    blob = find_blob(grey, offset)
+    rays = _rays(blob, n_rays)
+    prof = _sample(grey[blob.y0 : blob.y1, blob.x0 : blob.x1], rays).astype(np.float64)
+    pts, _, blur = _edges(prof[None], rays, offset, blur_variance)
+    return EdgeScan(
+        points=pts,
+        blur_variance=float(blur[0]),
+        n_rays=rays.n,
+        polarity=blob.polarity,
+        background=blob.background,
+        foreground=blob.foreground,
+        noise_sigma=blob.noise_sigma,
+        blob_center=np.array([blob.cx + blob.x0 + offset[0], blob.cy + blob.y0 + offset[1]]),
+        blob_radius=float(np.sqrt(blob.area / np.pi)),
+    )
+
+
+def scan_edges_still(
+    greys: np.ndarray,
+    offset: tuple[int, int] = (0, 0),
+    n_rays: int | None = None,
+    blur_variance: float | None = None,
+) -> StillEdgeScan:
+    """Sub-pixel edge points of a still ball in each image of a stack.
+
+    The blob, its levels and the rays come from the stack's mean image
+    (rounded to grey levels), so every frame is sampled along the same rays;
+    each frame's edges are then found on its own profiles exactly as
+    :func:`scan_edges` finds them (same crossing, ink and curvature steps, the
+    frame's own blur estimate and ray rejection). A frame where the ball has
+    moved more than about 2 px from the mean image's position loses its rays
+    (no crossing inside the integration window): it gets few or no points.
+
+    Parameters
+    ----------
+    greys : ndarray, uint8, shape (N, H, W)
+        Validated grey images of one window, N >= 1.
+    offset, n_rays, blur_variance
+        As for :func:`scan_edges`.
+
+    Raises
+    ------
+    InvalidImageError
+        If ``greys`` is not a non-empty uint8 stack of shape (N, H, W).
+    BallNotVisibleError, MultipleBlobsError, BallTouchesBorderError
+        From the mean image, see :mod:`controller.vision.detect`.
+    """
+    if not (isinstance(greys, np.ndarray) and greys.dtype == np.uint8 and greys.ndim == 3 and len(greys)):
+        raise InvalidImageError("a still-ball stack must be a non-empty uint8 array of shape (N, H, W)")
+    mean = np.rint(greys.mean(axis=0, dtype=np.float32)).astype(np.uint8)
+    blob = find_blob(mean, offset)
+    rays = _rays(blob, n_rays)
+    samples = np.empty((len(greys), rays.n, len(_STEPS)), np.uint8)
+    for grey, out in zip(greys, samples, strict=True):
+        _sample(grey[blob.y0 : blob.y1, blob.x0 : blob.x1], rays, out)
+    pts, rows, blur = _edges(samples.astype(np.float64), rays, offset, blur_variance)
+    return StillEdgeScan(points=pts, frame=rows // rays.n, n_rays=rays.n, blur_variance=blur, blob=blob)
