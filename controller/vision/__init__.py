@@ -5,7 +5,16 @@ returns a :class:`BallMeasurement` (``.position``: ball centre in the camera
 frame, m) or raises a :class:`VisionError` — never a silently wrong number.
 ``measure_still`` measures many frames of a still ball together (faster per
 frame); ``measure_many`` averages them into one position with its spread.
+
+Importing the package sets OpenCV to one thread (``cv2.setNumThreads(1)``):
+every OpenCV call here works on a few thousand pixels or a few hundred
+points, where waking the thread pool costs more than it saves — measured on
+the 2-core machine, a window frame took 1.15 ms of CPU with the default pool
+and 0.83 ms with one thread, in the same wall time; in a process pool the
+spinning helper threads also steal the other worker's core.
 """
+
+import cv2
 
 from controller.vision.average import AveragedMeasurement, average_measurements, measure_many
 from controller.vision.errors import (
@@ -19,6 +28,8 @@ from controller.vision.errors import (
 )
 from controller.vision.measure import METHODS, BallMeasurement, measure_ball, undistort_points
 from controller.vision.still import measure_still
+
+cv2.setNumThreads(1)
 
 __all__ = [
     "METHODS",
