@@ -17,6 +17,7 @@ Every function is vectorised over leading axes: ``q`` or ``P`` of shape
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -158,6 +159,10 @@ def ik(params: DeltaParams, P: np.ndarray) -> np.ndarray:
     UnreachablePoseError
         When some leg cannot reach P (never returns NaN).
     """
+    if type(P) is np.ndarray and P.dtype == np.float64 and P.shape in _SMALL_SHAPES:
+        q = _ik_small(params, P)
+        if q is not None:
+            return q
     P = _as_points(P, "P")
     if (P[..., 2] <= 0).any():
         raise UnreachablePoseError(
@@ -180,6 +185,48 @@ def ik(params: DeltaParams, P: np.ndarray) -> np.ndarray:
     theta = np.arctan2(cz, dx) - np.arccos(ratio)
     q = theta - params.theta0
     return q - (2 * np.pi) * np.round(q / (2 * np.pi))  # wrapped to [-pi, pi]
+
+
+#: Shapes of P that :func:`ik` solves in scalar arithmetic (a few points).
+_SMALL_SHAPES = frozenset({(3,), (1, 3), (2, 3), (3, 3), (4, 3)})
+
+
+@lru_cache(maxsize=64)
+def _ik_constants(params: DeltaParams) -> tuple[tuple[float, ...], ...]:
+    """Per leg: cos phi, sin phi, h, H, a^2, b^2, 2a, theta0 as floats, computed as :func:`ik` does."""
+    c, s = np.cos(params.phi), np.sin(params.phi)
+    a, b = params.a, params.b
+    return tuple(zip(c.tolist(), s.tolist(), params.h.tolist(), params.H.tolist(),
+                     (a**2).tolist(), (b**2).tolist(), (2 * a).tolist(),
+                     params.theta0.tolist(), strict=True))
+
+
+def _ik_small(params: DeltaParams, P: np.ndarray) -> np.ndarray | None:
+    """:func:`ik` of a few points in scalar arithmetic; None if any is bad (the caller raises).
+
+    The same operations in the same order as the array code, so the same
+    numbers (math's and numpy's float64 elementary functions agree here;
+    tested against the array path). Numpy's per-call overhead dominates
+    for a handful of points: ~10 us instead of ~90 us for two.
+    """
+    consts = _ik_constants(params) if isinstance(params, DeltaParams) else None
+    if consts is None:
+        return None
+    two_pi = 2 * math.pi
+    out = []
+    for px, py, pz in (P.reshape(-1, 3).tolist()):
+        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)) or pz <= 0:
+            return None
+        for c, s, h, H, a2, b2, a_2, th0 in consts:
+            dx = c * px + s * py + h - H
+            cy = -s * px + c * py
+            K = (a2 + dx * dx + cy * cy + pz * pz - b2) / a_2
+            ratio = K / math.sqrt(dx * dx + pz * pz)
+            if not abs(ratio) <= 1.0:
+                return None
+            q = math.atan2(pz, dx) - math.acos(ratio) - th0
+            out.append(q - two_pi * round(q / two_pi))
+    return np.array(out).reshape(P.shape)
 
 
 def leg_vectors(params: DeltaParams, q: np.ndarray, P: np.ndarray | None = None) -> np.ndarray:
