@@ -24,6 +24,7 @@ measures the simulator's share of a tracking loop.
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 
@@ -64,6 +65,34 @@ def _physics(duration: float) -> tuple[float, float]:
         return clock.rates(duration)
 
 
+def _centroid(frame, u: float, v: float) -> tuple[float, float]:
+    """The loop's stand-in vision: centroid (px) of the pixels above 130; (u, v) if none.
+
+    Column and row counts of the 0/1 mask by two matrix-vector products
+    (exact: integer sums far below 2**53), ~2x cheaper than
+    ``np.count_nonzero(mask, axis=...)`` and ~6x cheaper than ``np.nonzero``.
+    """
+    mask = np.greater(frame.image, 130).astype(np.float64)
+    height, width = mask.shape
+    per_col = _ones(height) @ mask
+    count = float(per_col.sum())
+    if not count:
+        return u, v
+    per_row = mask @ _ones(width)
+    return (frame.window.u0 + float(per_col @ _arange(width)) / count,
+            frame.window.v0 + float(per_row @ _arange(height)) / count)
+
+
+@functools.lru_cache(maxsize=8)
+def _ones(n: int) -> np.ndarray:
+    return np.ones(n)
+
+
+@functools.lru_cache(maxsize=8)
+def _arange(n: int) -> np.ndarray:
+    return np.arange(n, dtype=float)
+
+
 def _loop(duration: float, window_size: int | None) -> tuple[float, float]:
     """Real-time factor of the closed loop with windows (or full frames when None)."""
     traj = trajectories.circle()
@@ -80,15 +109,7 @@ def _loop(duration: float, window_size: int | None) -> tuple[float, float]:
         for _ in range(n):
             window = None if window_size is None else Window.around(cam, u, v, window_size)
             frame = robot.next_frame(window)
-            # Threshold centroid from the column and row counts of the mask
-            # (the loop's stand-in vision, kept cheap: ~3x cheaper than np.nonzero).
-            mask = frame.image > 130
-            per_col = np.count_nonzero(mask, axis=0)
-            count = int(per_col.sum())
-            if count:
-                per_row = np.count_nonzero(mask, axis=1)
-                u = frame.window.u0 + float(per_col @ np.arange(per_col.size)) / count
-                v = frame.window.v0 + float(per_row @ np.arange(per_row.size)) / count
+            u, v = _centroid(frame, u, v)
             # Reach the IK of the next two exposures' platform targets: one
             # batched IK call gives the ramp (a controller's share, kept small).
             t_next = frame.t + CAMERA_PERIOD
