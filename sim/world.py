@@ -66,6 +66,8 @@ DEFAULT_BALL = trajectories.DEFAULT_CENTRE
 MIN_BOUNDARY_MARGIN = 5e-3
 #: A platform tilt beyond this (rad) means the closed chain came apart.
 _TILT_FAULT = math.radians(1.0)
+#: Exposures of a moving ball evaluated per trajectory call (see World._ball_now).
+_BALL_BLOCK = 32
 
 
 @dataclass(frozen=True)
@@ -265,6 +267,7 @@ class World:
             self._limit_hits = 0
             self._ball_traj = trajectories.fixed(DEFAULT_BALL)
             self._ball_still = self._ball_placed = None
+            self._ball_block_start, self._ball_block = -1, np.zeros((0, 3))
             self._ball = None
             self._renderer = None
             if cfg.render:
@@ -308,6 +311,7 @@ class World:
         # the render-client ball is moved only when that changes.
         self._ball_still = None if isinstance(ball, Trajectory) else traj.position(0.0)
         self._ball_placed = None
+        self._ball_block_start, self._ball_block = -1, np.zeros((0, 3))
 
     def close(self) -> None:
         """Disconnect the PyBullet client (idempotent)."""
@@ -341,9 +345,31 @@ class World:
 
     def ball_position(self, t: float | None = None) -> np.ndarray:
         """True ball centre (m) at time t (default now)."""
-        if t is None and self._ball_still is not None:
-            return self._ball_still.copy()
-        return self._ball_traj.position((self.t if t is None else t) - self._ball_t0)
+        if t is None:
+            return self._ball_now().copy()
+        return self._ball_traj.position(t - self._ball_t0)
+
+    def _ball_now(self) -> np.ndarray:
+        """The ball centre now (m, (3,); do not modify).
+
+        A moving ball is evaluated for :data:`_BALL_BLOCK` exposures at once
+        (one trajectory call per block instead of one per frame: ~1 us a frame
+        instead of ~40): the same times, ``steps * dt - t0``, element by
+        element, so the same positions. Off the exposure grid (a render
+        between frames) it is evaluated on its own.
+        """
+        if self._ball_still is not None:
+            return self._ball_still
+        steps, spf = self._steps, self.config.steps_per_frame
+        k, off = divmod(steps - self._ball_block_start, spf)
+        if off == 0 and 0 <= k < len(self._ball_block):
+            return self._ball_block[k]
+        if steps % spf:
+            return self._ball_traj.position(self.t - self._ball_t0)
+        times = (steps + spf * np.arange(_BALL_BLOCK)) * self.config.time_step - self._ball_t0
+        self._ball_block = self._ball_traj.position(times)
+        self._ball_block_start = steps
+        return self._ball_block[0]
 
     def ball_velocity(self, t: float | None = None) -> np.ndarray:
         """True ball velocity (m/s) at time t (default now)."""
@@ -469,7 +495,7 @@ class World:
         if self._renderer is None:
             return np.zeros((0, 0), dtype=np.uint8)
         if self._ball_still is None or self._ball_placed is not self._ball_still:
-            self._ball.move(self.ball_position())
+            self._ball.move(self._ball_now())
             self._ball_placed = self._ball_still
         R_wc, t_wc = self.camera_pose()
         return self._renderer.render(R_wc, t_wc, window, self._camera_rng)

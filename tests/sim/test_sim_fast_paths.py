@@ -15,6 +15,8 @@ from delta.errors import UnreachablePoseError
 from delta.kinematics import ik
 from delta.params import DeltaParams
 from delta.workspace import sample_workspace
+from sim import trajectories
+from sim.world import World, WorldConfig
 
 
 @pytest.mark.parametrize("params", [DeltaParams.table1(), DeltaParams.nominal()])
@@ -43,3 +45,28 @@ def test_ik_of_few_points_refuses_unreachable(P, match):
 def test_ik_of_few_points_refuses_nan():
     with pytest.raises(ValueError, match="finite"):
         ik(DeltaParams.table1(), np.array([np.nan, 0.0, 0.9]))
+
+
+@pytest.mark.parametrize("name", trajectories.BUILTINS + ("csv",))
+def test_ball_positions_evaluated_in_blocks_equal_single_calls(name, tmp_path):
+    """World evaluates a moving ball for many exposures per call: the same numbers, exactly."""
+    if name == "csv":
+        path = tmp_path / "ball.csv"
+        t = np.linspace(0.0, 3.0, 13)
+        rows = np.column_stack([t, 0.1 * np.sin(t), 0.05 * t, 1.4 + 0.02 * np.cos(3 * t)])
+        path.write_text("t,x,y,z\n" + "\n".join(",".join(map(repr, r)) for r in rows.tolist()))
+        traj = trajectories.from_csv(path)
+    else:
+        traj = trajectories.builtin(name, rng=np.random.default_rng(5))
+    with World(WorldConfig(render=False)) as world:
+        world.advance(3)  # the ball's time 0 off the exposure grid
+        world.set_ball(traj, check_standoff=None)
+        t0 = world.t
+        for k in range(80):
+            if k == 40:
+                world.advance(5)  # a position between exposures, then back on the grid
+                np.testing.assert_array_equal(world.ball_position(), traj.position(world.t - t0))
+            world.robot.next_frame()
+            np.testing.assert_array_equal(world.ball_position(), traj.position(world.t - t0))
+        world.truth.ball_position()[:] = 0.0  # callers get copies
+        np.testing.assert_array_equal(world.ball_position(), traj.position(world.t - t0))
