@@ -23,8 +23,8 @@ The sub-pixel edge points along rays from that ellipse are
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -171,9 +171,8 @@ def _coarse_blob(grey: np.ndarray) -> tuple[tuple[int, int, int, int], int, floa
 
 
 
-@dataclass(frozen=True)
-class Blob:
-    """The ball's blob in one image and a first ellipse for it.
+class Blob(NamedTuple):
+    """The ball's blob in one image and a first ellipse for it (a named tuple: cheap to make).
 
     Coordinates are in pixels of the *patch* ``grey[y0:y1, x0:x1]`` the blob
     was found in (the whole image for a window; a neighbourhood of the blob

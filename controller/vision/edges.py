@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -162,6 +163,14 @@ def _window_weights() -> np.ndarray:
 _WEIGHTS = _window_weights()
 
 
+def _circular_mean9(values: np.ndarray) -> np.ndarray:
+    """Mean of each entry of ``values`` (N, R) and its 8 nearest neighbours along the circle of rays."""
+    if len(values) == 1:  # one frame: cheaper than the filter's set-up
+        v = values[0]
+        return np.convolve(np.concatenate([v[-4:], v, v[:4]]), _LOCAL_KERNEL, mode="valid")[None]
+    return uniform_filter1d(values, 9, axis=1, mode="wrap")
+
+
 def _upper_medians(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """Per row of ``values`` (N, R), the upper middle of its ``valid`` entries (NaN: none valid).
 
@@ -213,10 +222,10 @@ _LEVELS[0, -4:] = 0.25  # inside: the innermost 4 samples (last, outermost first
 _LEVELS[1, :4] = 0.25  # outside: the outermost 4
 #: Per polarity: the weights giving (inside, outside) levels, signed so that the ball is brighter.
 _SIGNED_LEVELS = {1: _LEVELS, -1: -_LEVELS}
+_LOCAL_KERNEL = np.full(9, 1 / 9)
 
 
-@dataclass(frozen=True)
-class _Rays:
+class _Rays(NamedTuple):
     """Rays from a blob's first ellipse: where they sample and what the edge arithmetic needs."""
 
     blob: Blob
@@ -241,7 +250,7 @@ def _rays(blob: Blob, n_rays: int | None) -> _Rays:
     r_exp = 1.0 / np.sqrt((ia2 + ib2) / 2 + ((ia2 - ib2) / 2) * cos2)
     on_ellipse = r_exp * dirs + np.array([[blob.cx], [blob.cy]])  # (2, R)
     maps = offsets + on_ellipse.astype(np.float32)[:, :, None]
-    return _Rays(blob=blob, n=n_rays, dirs=dirs, cos2=cos2, r_exp=r_exp, map_x=maps[0], map_y=maps[1])
+    return _Rays(blob, n_rays, dirs, cos2, r_exp, maps[0], maps[1])
 
 
 def _sample(patch: np.ndarray, rays: _Rays, out: np.ndarray | None = None) -> np.ndarray:
@@ -269,7 +278,7 @@ def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int],
     span = inside - outside
     # Drop rays whose levels are off (specular spot, occluder, neighbour):
     # inside levels against their 8 neighbours' (around the circle) so that smooth shading passes.
-    local = uniform_filter1d(inside, 9, axis=1, mode="wrap")
+    local = _circular_mean9(inside)
     tol = LEVEL_OUTLIER_FRACTION * contrast
     # 0 outside .. 1 inside, with each ray's own levels (robust to shading):
     # the first (outermost) sample above the half level, found on the raw
@@ -282,8 +291,11 @@ def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int],
     good = ((np.abs(inside - local) < tol) & (np.abs(outside - polarity * bg) < tol) & (span > 0.5 * contrast)
             & (kr > wmax) & (kr < n - wmax))
     rows = np.flatnonzero(good)
-    frame = rows // n_rays
-    ray = rows - frame * n_rays
+    if n_frames == 1:
+        frame, ray = None, rows
+    else:
+        frame = rows // n_rays
+        ray = rows - frame * n_rays
     kr = kr.ravel()[rows]
     # The widest window around each crossing (outermost sample first) and
     # its moments (see _window_weights), normalised afterwards (they are
@@ -305,25 +317,33 @@ def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int],
     # median over its rays; the step itself spreads over one sample: its own
     # variance is removed)...
     j_max = len(_WDW_RANGE) - 1
-    if blur_variance is None:
+    if blur_variance is not None:
+        blur = np.full(n_frames, float(blur_variance))
+    else:
         ink = PROFILE_STEP * (mom[:, j_max] - (2 * wmax + 1) * out_rows) * inv_span
         var = _profile_variances(mom[:, j_max + 1 :] * inv_span[:, None], ink)
-        if n_frames == 1:
-            med = np.array([np.partition(var, len(var) // 2)[len(var) // 2] if len(var) else np.nan])
-        else:
+        if n_frames > 1:
             per_ray = np.zeros((n_frames, n_rays))
             per_ray.ravel()[rows] = var
-            med = _upper_medians(per_ray, good)
-        blur = np.maximum(med - PROFILE_STEP**2 / 12, 0.0)
-    else:
-        blur = np.full(n_frames, float(blur_variance))
+            blur = np.maximum(_upper_medians(per_ray, good) - PROFILE_STEP**2 / 12, 0.0)
+        elif len(var):  # one frame: scalars, a third of the array calls
+            med = float(np.partition(var, len(var) // 2)[len(var) // 2])
+            blur = np.array([max(med - PROFILE_STEP**2 / 12, 0.0)])
+        else:
+            blur = np.array([np.nan])
     # ...then over +-EDGE_WINDOW_SIGMAS spreads: wide enough to hold all the
     # ink, no wider (every extra sample adds noise).
-    wdw_frame = np.clip(np.ceil(EDGE_WINDOW_SIGMAS * np.sqrt(np.nan_to_num(blur)) / PROFILE_STEP),
-                        EDGE_WINDOW_MIN_SAMPLES, wmax).astype(int)
-    wdw, blur_rows = wdw_frame[frame], blur[frame]
-    ink = PROFILE_STEP * (mom[np.arange(len(rows)), wdw - EDGE_WINDOW_MIN_SAMPLES]
-                          - (2 * wdw + 1) * out_rows) * inv_span
+    if n_frames == 1:
+        blur_rows = float(blur[0])
+        wdw = int(min(max(math.ceil(EDGE_WINDOW_SIGMAS * math.sqrt(blur_rows) / PROFILE_STEP),
+                          EDGE_WINDOW_MIN_SAMPLES), wmax)) if blur_rows == blur_rows else wmax
+        mom_w = mom[:, wdw - EDGE_WINDOW_MIN_SAMPLES]
+    else:
+        wdw_frame = np.clip(np.ceil(EDGE_WINDOW_SIGMAS * np.sqrt(np.nan_to_num(blur)) / PROFILE_STEP),
+                            EDGE_WINDOW_MIN_SAMPLES, wmax).astype(int)
+        wdw, blur_rows = wdw_frame[frame], blur[frame]
+        mom_w = mom[np.arange(len(rows)), wdw - EDGE_WINDOW_MIN_SAMPLES]
+    ink = PROFILE_STEP * (mom_w - (2 * wdw + 1) * out_rows) * inv_span
     # The window starts (n - 1 - kr) - wdw samples (inwards) from the ray's first sample.
     rr = rays.r_exp[ray]
     r_ink = rr + (ink + ((n - 1 - wdw) * PROFILE_STEP - PROFILE_HALF_LENGTH) - PROFILE_STEP * kr)
