@@ -312,15 +312,25 @@ class DeltaMechanism:
 
     def drive(self, theta_ref: list[float], theta_dot_ref: list[float]) -> None:
         """Set the three drives' position/velocity targets (rad, rad/s) for the next steps."""
-        # Called at every physics step: the constant arguments are built once.
+        body, joints, mode, forces, kp, kd, client = self.drive_arguments()
+        pb.setJointMotorControlArray(body, joints, mode, theta_ref, theta_dot_ref, forces, kp, kd,
+                                     client)
+
+    def drive_arguments(self) -> tuple:
+        """The constant arguments of :meth:`drive`'s ``setJointMotorControlArray`` call (built once).
+
+        ``(body, joints, mode, forces, kp, kd, client)``: the call is
+        ``setJointMotorControlArray(body, joints, mode, theta_ref,
+        theta_dot_ref, forces, kp, kd, client)`` — positional, in PyBullet's
+        keyword order, which parses in half the time of keywords (the servo
+        loop makes it at every physics step).
+        """
         if self._drive_args is None:
             s = self.spec
-            self._drive_args = ([s.max_torque] * 3, [s.position_gain] * 3, [s.velocity_gain] * 3)
-        forces, kp, kd = self._drive_args
-        pb.setJointMotorControlArray(self.robot, self.arm_joints, pb.POSITION_CONTROL,
-                                     targetPositions=theta_ref, targetVelocities=theta_dot_ref,
-                                     forces=forces, positionGains=kp, velocityGains=kd,
-                                     physicsClientId=self.client)
+            self._drive_args = (self.robot, list(self.arm_joints), pb.POSITION_CONTROL,
+                                [s.max_torque] * 3, [s.position_gain] * 3, [s.velocity_gain] * 3,
+                                self.client)
+        return self._drive_args
 
 
 def configure_physics(client: int, time_step: float, solver_iterations: int = 50,

@@ -66,6 +66,7 @@ DEFAULT_BALL = trajectories.DEFAULT_CENTRE
 MIN_BOUNDARY_MARGIN = 5e-3
 #: A platform tilt beyond this (rad) means the closed chain came apart.
 _TILT_FAULT = math.radians(1.0)
+_SIN2_HALF_TILT_FAULT = math.sin(_TILT_FAULT / 2) ** 2
 #: Exposures of a moving ball evaluated per trajectory call (see World._ball_now).
 _BALL_BLOCK = 32
 
@@ -415,7 +416,9 @@ class World:
         vmax = cfg.mechanism.max_velocity * dt
         lo, hi = JOINT_LIMITS
         ref = self._theta_ref
-        drive, step, client = self.mechanism.drive, pb.stepSimulation, self.client
+        # PyBullet calls with positional arguments (cheaper to parse; this loop runs at 1 kHz).
+        set_motors, step, client = pb.setJointMotorControlArray, pb.stepSimulation, self.client
+        body, joints, mode, forces, kp, kd, _ = self.mechanism.drive_arguments()
         start = self._cmd_step
         # The three joints' ramps (rad, rad/s, rad), unrolled: this loop runs at 1 kHz.
         (q0, q1, q2), (v0, v1, v2), (o0, o1, o2) = self._cmd_q, self._cmd_qd, self._th0
@@ -437,8 +440,9 @@ class World:
                 r0 += m0
                 r1 += m1
                 r2 += m2
-                drive([r0, r1, r2], [m0 / dt, m1 / dt, m2 / dt])
-                step(physicsClientId=client)
+                set_motors(body, joints, mode, [r0, r1, r2], [m0 / dt, m1 / dt, m2 / dt],
+                           forces, kp, kd, client)
+                step(client)
         finally:
             self._steps = steps
             ref[:] = (r0, r1, r2)
@@ -456,9 +460,10 @@ class World:
         return tuple(out)
 
     def _check_intact(self) -> None:
-        _, orn = pb.getBasePositionAndOrientation(self.mechanism.platform, physicsClientId=self.client)
-        tilt = 2 * math.asin(min(1.0, math.sqrt(orn[0] ** 2 + orn[1] ** 2 + orn[2] ** 2)))
-        if not math.isfinite(tilt) or tilt > _TILT_FAULT:
+        _, (x, y, z, _w) = pb.getBasePositionAndOrientation(self.mechanism.platform, self.client)
+        # |vector part| of the quaternion = sin(tilt / 2); the angle itself only on a fault.
+        if not x * x + y * y + z * z <= _SIN2_HALF_TILT_FAULT:  # NaN fails too
+            tilt = 2 * math.asin(min(1.0, math.sqrt(x * x + y * y + z * z)))
             raise MechanismError(f"the mechanism came apart at t = {self.t:.4f} s (platform "
                                  f"rotated {math.degrees(tilt):.3g} deg); the joint commands drove "
                                  "it beyond its limits")
