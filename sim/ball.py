@@ -246,6 +246,13 @@ class Ball:
             centre = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)[0]
         return np.array(centre)
 
+    def centre(self) -> list[float]:
+        """:meth:`position` as 3 floats (a fresh list)."""
+        centre = self.state.get("centre")
+        if centre is None:
+            return list(pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)[0])
+        return list(centre)
+
     def move(self, position: np.ndarray) -> None:
         """Put the ball's centre at ``position`` (m, world frame)."""
         self.state["centre"] = move_ball(self.client, self.body, position)

@@ -123,12 +123,28 @@ class CameraPose:
         R = np.array(self.R_world_cam, dtype=float)
         t = np.array(self.t_world_cam, dtype=float)
         # Scalar checks (this runs every frame): orthonormal to 1e-6, right-handed.
-        if R.shape != (3, 3) or not _is_rotation(R.tolist()):
-            raise RenderError(f"R_world_cam must be a 3x3 rotation matrix, got {R.tolist()}")
-        if t.shape != (3,) or not all(math.isfinite(x) for x in t.tolist()):
-            raise RenderError(f"t_world_cam must be 3 finite numbers (m), got {t.tolist()}")
+        rows, eye = R.tolist(), t.tolist()
+        if R.shape != (3, 3) or not _is_rotation(rows):
+            raise RenderError(f"R_world_cam must be a 3x3 rotation matrix, got {rows}")
+        if t.shape != (3,) or not all(map(math.isfinite, eye)):
+            raise RenderError(f"t_world_cam must be 3 finite numbers (m), got {eye}")
         object.__setattr__(self, "R_world_cam", R)
         object.__setattr__(self, "t_world_cam", t)
+        # The same numbers as Python floats, for the per-frame scalar geometry.
+        object.__setattr__(self, "_rows", rows)
+        object.__setattr__(self, "_eye", eye)
+
+    def _camera_from_world_point(self, point: list[float]) -> tuple[float, float, float]:
+        """One world point (3 floats) in the camera frame: :meth:`camera_from_world` in scalars.
+
+        ``(p - t) @ R`` summed in numpy's order for a vector-matrix product
+        (the same numbers; tested).
+        """
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._rows
+        tx, ty, tz = self._eye
+        dx, dy, dz = point[0] - tx, point[1] - ty, point[2] - tz
+        return (dx * r00 + dy * r10 + dz * r20, dx * r01 + dy * r11 + dz * r21,
+                dx * r02 + dy * r12 + dz * r22)
 
     def camera_from_world(self, points: np.ndarray) -> np.ndarray:
         """World points (..., 3) -> camera frame (..., 3)."""
@@ -154,17 +170,18 @@ def view_matrix(pose: CameraPose) -> list[float]:
     view matrix is ``[R_gl^T, -R_gl^T t; 0 0 0 1]`` (scalar arithmetic: it runs
     every frame).
     """
-    R = pose.R_world_cam.tolist()
-    t = pose.t_world_cam.tolist()
-    sign = (1.0, -1.0, -1.0)
-    # Row k of R_gl^T is column k of R_world_cam, times sign[k].
-    rows = [[sign[k] * R[r][k] for r in range(3)] for k in range(3)]
-    trans = [-sum(rows[k][r] * t[r] for r in range(3)) for k in range(3)]
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = pose._rows
+    tx, ty, tz = pose._eye
+    # Row k of R_gl^T is column k of R_world_cam, times (1, -1, -1)[k].
+    a0, a1, a2 = 1.0 * r00, 1.0 * r10, 1.0 * r20
+    b0, b1, b2 = -1.0 * r01, -1.0 * r11, -1.0 * r21
+    c0, c1, c2 = -1.0 * r02, -1.0 * r12, -1.0 * r22
+    # -sum(row * t) as the built-in sum adds: ((0 + x0) + x1) + x2.
+    ta = -(0 + a0 * tx + a1 * ty + a2 * tz)
+    tb = -(0 + b0 * tx + b1 * ty + b2 * tz)
+    tc = -(0 + c0 * tx + c1 * ty + c2 * tz)
     # Column-major: column j holds element (i, j) for i = 0..3.
-    return [rows[0][0], rows[1][0], rows[2][0], 0.0,
-            rows[0][1], rows[1][1], rows[2][1], 0.0,
-            rows[0][2], rows[1][2], rows[2][2], 0.0,
-            trans[0], trans[1], trans[2], 1.0]
+    return [a0, b0, c0, 0.0, a1, b1, c1, 0.0, a2, b2, c2, 0.0, ta, tb, tc, 1.0]
 
 
 def projection_matrix(
@@ -272,8 +289,10 @@ class FootprintIndex:
     U0, V0, width, height : int
         Global grid origin (ideal px) and size: every footprint, plus
         :data:`BOX_PAD` px of margin all round.
-    taps : ndarray of intp, shape (9, H, W)
-        Flat global index of each footprint tap, in the order of the weights.
+    taps : ndarray of int32, shape (9, H, W)
+        Flat global index of each footprint tap, in the order of the weights
+        (32-bit: half the memory traffic of intp when a window's taps are
+        gathered; take converts the slice it copies anyway).
     extremes : ndarray of int16, shape (4, height, width)
         Per footprint origin (top-left tap, global grid): ``(rmin, cmin,
         -rmax, -cmax)``, the extreme sensor rows / columns of the pixels with
@@ -304,7 +323,7 @@ class FootprintIndex:
         height = int(iv.max()) + 3 + BOX_PAD - V0
         origin = (iv - V0) * width + (iu - U0)
         offsets = np.array([dv * width + du for dv in range(3) for du in range(3)])
-        taps = origin[None] + offsets[:, None, None]
+        taps = (origin[None] + offsets[:, None, None]).astype(np.int32)
         rows, cols = np.indices(iu.shape, dtype=np.int32)
         if max(iu.shape) >= np.iinfo(np.int16).max:
             raise RenderError(f"sensor {iu.shape} too large for the int16 footprint index")
@@ -557,16 +576,16 @@ class InHandCamera:
         rows = slice(window.v0, window.v0 + window.height)
         cols = slice(window.u0, window.u0 + window.width)
         view = view_matrix(pose)
-        centres = [ball.position() for ball in self.balls]
+        centres = [ball.centre() for ball in self.balls]
         for ball, c in zip(self.balls, centres, strict=True):
             # The rims stay posed for this camera after the frame (each frame
             # poses them afresh): Ball.position must not read them back.
-            ball.state.setdefault("centre", c.tolist())
-        eye = pose.t_world_cam.tolist()
+            ball.state.setdefault("centre", c)
+        eye = pose._eye
         try:
-            drawn = [face_camera(ball, c.tolist(), eye, self.camera.fx)
+            drawn = [face_camera(ball, c, eye, self.camera.fx)
                      for ball, c in zip(self.balls, centres, strict=True)]
-            c_cams = [pose.camera_from_world(c) for c in centres]
+            c_cams = [pose._camera_from_world_point(c) for c in centres]
             # Balls entirely behind the camera are invisible: no box needed.
             boxes = [self._ball_box(cc, ball.radius, g)
                      for ball, cc, g in zip(self.balls, c_cams, drawn, strict=True)
@@ -722,7 +741,7 @@ class InHandCamera:
             bounding box (u_min, u_max, v_min, v_max) as floats; None if the
             ball is not entirely in front of the camera.
         """
-        cx, cy, cz = (float(v) for v in c_cam)
+        cx, cy, cz = c_cam
         if cz <= R * 1.001:
             return None
         d2 = cx * cx + cy * cy + cz * cz

@@ -16,6 +16,7 @@ from delta.kinematics import ik
 from delta.params import DeltaParams
 from delta.workspace import sample_workspace
 from sim import trajectories
+from sim.render import CameraPose, view_matrix
 from sim.world import World, WorldConfig
 
 
@@ -70,3 +71,25 @@ def test_ball_positions_evaluated_in_blocks_equal_single_calls(name, tmp_path):
             np.testing.assert_array_equal(world.ball_position(), traj.position(world.t - t0))
         world.truth.ball_position()[:] = 0.0  # callers get copies
         np.testing.assert_array_equal(world.ball_position(), traj.position(world.t - t0))
+
+
+def _random_rotation(rng: np.random.Generator) -> np.ndarray:
+    Q, R = np.linalg.qr(rng.normal(size=(3, 3)))
+    Q = Q * np.sign(np.diag(R))
+    return Q if np.linalg.det(Q) > 0 else -Q
+
+
+def test_pose_geometry_in_scalars_equals_the_array_formulas():
+    """CameraPose's scalar camera-frame point and view matrix: the array formulas' numbers exactly."""
+    rng = np.random.default_rng(9)
+    sign = np.array([1.0, -1.0, -1.0])
+    for _ in range(200):
+        pose = CameraPose(_random_rotation(rng), rng.normal(size=3))
+        p = rng.normal(size=3)
+        assert list(pose._camera_from_world_point(p.tolist())) == pose.camera_from_world(p).tolist()
+        # The view matrix [R_gl^T, -R_gl^T t; 0 0 0 1], column-major, R_gl = R diag(1, -1, -1).
+        rows = (pose.R_world_cam * sign).T
+        expected = np.eye(4)
+        expected[:3, :3] = rows
+        expected[:3, 3] = [-sum(rows[k][r] * pose.t_world_cam[r] for r in range(3)) for k in range(3)]
+        assert view_matrix(pose) == expected.T.ravel().tolist()
