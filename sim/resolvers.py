@@ -48,12 +48,22 @@ class ResolverModel:
         ``rng`` is drawn from only when ``noise_std > 0``, so a noiseless
         resolver leaves the generator's stream untouched.
         """
+        if self.noise_std == 0 and isinstance(theta, list) and isinstance(theta0, list):
+            return np.array(self.quantise([a - b for a, b in zip(theta, theta0, strict=True)]))
         q = np.asarray(theta, dtype=float) - np.asarray(theta0, dtype=float)
         if self.noise_std > 0:
             q = q + rng.normal(0.0, self.noise_std, size=q.shape)
         if q.shape == (3,):
-            # Scalar arithmetic (every frame): the same numbers as np.round (half
-            # to even, as Python's round) of q / resolution, times resolution.
-            r = self.resolution
-            return np.array([round(v / r) * r for v in q.tolist()])
+            return np.array(self.quantise(q.tolist()))
         return np.round(q / self.resolution) * self.resolution
+
+    def quantise(self, q: list[float]) -> list[float]:
+        """Readings (rad, floats) rounded to the resolution, in scalar arithmetic.
+
+        The same numbers as ``np.round(q / resolution) * resolution`` (half
+        to even, as Python's round); numpy's per-call cost dominates for three
+        angles read every frame. ``theta`` and ``theta0`` given to :meth:`read`
+        as lists of floats skip numpy altogether (noiseless resolvers).
+        """
+        r = self.resolution
+        return [round(v / r) * r for v in q]

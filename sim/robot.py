@@ -275,6 +275,10 @@ class DeltaMechanism:
         states = pb.getJointStates(self.robot, self.arm_joints, physicsClientId=self.client)
         return np.array([s[0] for s in states])
 
+    def theta_floats(self) -> list[float]:
+        """:meth:`theta` as a list of 3 floats (positional PyBullet call: it runs every frame)."""
+        return [s[0] for s in pb.getJointStates(self.robot, self.arm_joints, self.client)]
+
     def theta_dot(self) -> np.ndarray:
         """Arm angular velocities (rad/s), shape (3,)."""
         states = pb.getJointStates(self.robot, self.arm_joints, physicsClientId=self.client)

@@ -470,8 +470,9 @@ class World:
 
     # ------------------------------------------------------------ sensors
     def read_resolvers(self) -> ResolverReading:
-        theta = self.mechanism.theta()
-        q = self.config.resolver.read(theta, self._theta0, self._resolver_rng)
+        # Floats, not arrays: a noiseless resolver then reads in scalar arithmetic.
+        theta = self.mechanism.theta_floats()
+        q = self.config.resolver.read(theta, self._th0, self._resolver_rng)
         q.setflags(write=False)
         return ResolverReading(self.t, q)
 
