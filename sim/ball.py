@@ -95,6 +95,7 @@ TARGET_RAMP_PX = float(np.sqrt(10.0))
 PARK_OFFSET = np.array([0.0, 0.0, 1.0e4])
 #: Texels across the ramp texture (nearest-texel lookup: 1/255 steps in t).
 TEXELS = 256
+_UNROTATED = (0.0, 0.0, 0.0, 1.0)
 
 
 def ramp_profile(t: np.ndarray) -> np.ndarray:
@@ -265,8 +266,12 @@ class Ball:
         """
         if not self.geometries:
             return self.body, RingGeometry(self.radius)
-        i = min(range(len(self.geometries)), key=lambda k: abs(
-            math.log(self.geometries[k].ramp_width * px_per_m / TARGET_RAMP_PX)))
+        # The first variant of least |log(ramp px / target)| (as min() picks it).
+        i, best = 0, math.inf
+        for k, geometry in enumerate(self.geometries):
+            score = abs(math.log(geometry.ramp_width * px_per_m / TARGET_RAMP_PX))
+            if score < best:
+                i, best = k, score
         if i not in self.bodies:
             self.bodies[i] = _create_rim(self.client, self.geometries[i], self.position(),
                                          self.sides, self.texture)
@@ -336,7 +341,7 @@ def move_ball(client: int, body: int, position: np.ndarray) -> list[float]:
     centre = p.tolist()
     if p.shape != (3,) or not all(map(math.isfinite, centre)):
         raise ValueError(f"ball position must be 3 finite numbers (m), got {centre}")
-    pb.resetBasePositionAndOrientation(body, centre, [0, 0, 0, 1], physicsClientId=client)
+    pb.resetBasePositionAndOrientation(body, centre, _UNROTATED, client)  # positional: every frame
     return centre
 
 
@@ -390,9 +395,8 @@ def face_camera(ball: Ball, center, eye, focal_px: float) -> RingGeometry:
                 eye[2] + float(PARK_OFFSET[2])]
         for other, _ in ball.variants:
             if other != body:
-                pb.resetBasePositionAndOrientation(other, park, [0, 0, 0, 1],
-                                                   physicsClientId=ball.client)
-    pb.resetBasePositionAndOrientation(body, position, quaternion, physicsClientId=ball.client)
+                pb.resetBasePositionAndOrientation(other, park, _UNROTATED, ball.client)
+    pb.resetBasePositionAndOrientation(body, position, quaternion, ball.client)
     return geometry
 
 
