@@ -113,9 +113,10 @@ def _loop(duration: float, window_size: int | None) -> tuple[float, float]:
             # Reach the IK of the next two exposures' platform targets: one
             # batched IK call gives the ramp (a controller's share, kept small).
             t_next = frame.t + CAMERA_PERIOD
-            q = ik(params, traj.position(t_next + ahead) - offset)
-            qd = (q[1] - q[0]) / CAMERA_PERIOD
-            robot.command_joints(q[0] - qd * CAMERA_PERIOD, qd)
+            q0, q1 = ik(params, traj.position(t_next + ahead) - offset).tolist()
+            # The ramp through both targets, in floats (numpy's cost dominates on 3-vectors).
+            qd = [(b - a) / CAMERA_PERIOD for a, b in zip(q0, q1, strict=True)]
+            robot.command_joints([a - d * CAMERA_PERIOD for a, d in zip(q0, qd, strict=True)], qd)
         return clock.rates(duration)
 
 
