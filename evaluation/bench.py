@@ -8,7 +8,8 @@ for the ``rt_*`` real-time factors):
 * ``rt_loop_window`` — a closed loop at 120 Hz: a frame with a
   ``window_size`` window around the ball, the ball located in it (threshold
   centroid), the window re-centred on it, the platform commanded above the
-  moving ball (one batched IK per frame);
+  moving ball (one batched IK per frame; the targets from a plan of the ball's
+  path made every :data:`PLAN_FRAMES` frames, inside the timed loop);
 * ``rt_loop_full`` — the same loop with full frames;
 * ``render_ms_window`` / ``render_ms_full`` — one render alone (ms);
 * ``step_us`` — one physics step with its servo update (us).
@@ -38,6 +39,8 @@ from sim.world import World, WorldConfig
 
 #: Camera-to-ball depth the loop keeps (m).
 STANDOFF = 0.5
+#: Frames the loop's stand-in controller plans its platform targets ahead.
+PLAN_FRAMES = 32
 
 
 class _Clock:
@@ -104,16 +107,22 @@ def _loop(duration: float, window_size: int | None) -> tuple[float, float]:
         cam = robot.camera
         u, v = cam.cx, cam.cy
         n = round(duration / CAMERA_PERIOD)
-        ahead = np.array([0.0, CAMERA_PERIOD])
+        periods_ahead = np.arange(1, PLAN_FRAMES + 2)  # exposures 1 .. PLAN_FRAMES + 1 ahead
+        plan, planned = np.zeros((0, 3)), 0
         clock = _Clock()
-        for _ in range(n):
+        for k in range(n):
             window = None if window_size is None else Window.around(cam, u, v, window_size)
             frame = robot.next_frame(window)
             u, v = _centroid(frame, u, v)
-            # Reach the IK of the next two exposures' platform targets: one
-            # batched IK call gives the ramp (a controller's share, kept small).
-            t_next = frame.t + CAMERA_PERIOD
-            q0, q1 = ik(params, traj.position(t_next + ahead) - offset).tolist()
+            # The platform targets of the next two exposures, from a plan of
+            # the next PLAN_FRAMES + 1 exposures made every PLAN_FRAMES frames
+            # (one trajectory call per plan); one batched IK call per frame
+            # gives the ramp (a controller's share, kept small).
+            j = k - planned
+            if j >= len(plan) - 1:
+                plan = traj.position(frame.t + CAMERA_PERIOD * periods_ahead) - offset
+                planned, j = k, 0
+            q0, q1 = ik(params, plan[j:j + 2]).tolist()
             # The ramp through both targets, in floats (numpy's cost dominates on 3-vectors).
             qd = [(b - a) / CAMERA_PERIOD for a, b in zip(q0, q1, strict=True)]
             robot.command_joints([a - d * CAMERA_PERIOD for a, d in zip(q0, qd, strict=True)], qd)
