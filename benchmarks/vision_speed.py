@@ -1,5 +1,8 @@
 """Speed of controller.vision.measure_ball per frame: a 96x96 window and a full 640x480 frame.
 
+Also ``still/...``: the per-frame cost of ``measure_still`` on 500 windows of
+a still ball (the frames a calibration pose averages), measured together.
+
 Median CPU time (``time.process_time``; ``--clock wall`` for wall time) over
 ``--repeat`` calls, one core (set the thread variables):
 
@@ -29,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.vision import measure_ball
+from controller.vision import measure_ball, measure_still
 from controller.vision.conic import robust_fit
 from controller.vision.detect import as_grey
 from controller.vision.edges import scan_edges
@@ -40,7 +43,9 @@ from delta.camera import BALL_RADIUS, Camera
 from delta.interfaces import Window
 from sim.exact_render import render_ball
 
-GOALS_MS = {"window": 0.3, "full": 1.0}
+GOALS_MS = {"window": 0.3, "full": 1.0, "still": 0.3}
+#: Frames of a still ball measured together for the ``still/...`` figures (a calibration pose's 500).
+STILL_FRAMES = 500
 
 
 _CLOCK = {"cpu": time.process_time, "wall": time.perf_counter}
@@ -104,7 +109,8 @@ def _stages(cam: Camera, crop: np.ndarray, win: Window, repeat: int) -> dict[str
 def run(repeat: int, stages: bool, baseline=None) -> dict:
     cam = Camera.default()
     rng = np.random.default_rng(0)
-    out: dict = {"repeat": repeat, "goals_ms": GOALS_MS, "clock": clock.__name__, "cases": {}}
+    out: dict = {"repeat": repeat, "goals_ms": GOALS_MS, "clock": clock.__name__, "cases": {},
+                 "still_frames": STILL_FRAMES, "still_cases": {}}
     if baseline is not None:
         out["baseline_cases"] = {}
         out["baseline_max_position_change_pct_of_depth"] = 0.0
@@ -132,6 +138,15 @@ def run(repeat: int, stages: bool, baseline=None) -> dict:
                 out["baseline_max_position_change_pct_of_depth"] = max(
                     out["baseline_max_position_change_pct_of_depth"], change)
                 out["baseline_cases"][key], out["cases"][key] = _median_pair_ms(old, new, repeat)
+        # A still ball's frames measured together (measure_still), per frame:
+        # what a calibration pose's 500 frames cost.
+        stack = np.stack([
+            render_ball(cam, c, rng=rng, noise_sigma=3.0)[win.v0 : win.v0 + 96, win.u0 : win.u0 + 96]
+            for _ in range(STILL_FRAMES)])
+        still_repeat = max(3, repeat // 60)
+        out["still_cases"][f"still/exact/{depth}"] = _median_ms(
+            lambda stack=stack, win=win: measure_still(stack, cam, BALL_RADIUS, roi=win), still_repeat
+        ) / STILL_FRAMES
         if stages and depth == 0.5:
             out["stages_window_0.5m"] = _stages(cam, crop, win, repeat)
     t = time.perf_counter()
@@ -165,6 +180,9 @@ def main() -> int:
     if baseline is not None:
         change = res["baseline_max_position_change_pct_of_depth"]
         print(f"largest position change vs baseline: {change:.2e} % of depth")
+    for k, v in res["still_cases"].items():
+        print(f"{k:22s} {v:7.3f} ms per frame of {res['still_frames']}, measured together "
+              f"(goal {GOALS_MS['still']} ms)")
     for k, v in res.get("stages_window_0.5m", {}).items():
         print(f"  stage {k:18s} {v:7.3f} ms")
     print(f"numpy a + 1.0 (1000 floats): {res['numpy_add_1000_us']:.2f} us (machine-speed reference)")

@@ -30,6 +30,7 @@ from scipy.ndimage import uniform_filter1d
 
 from controller.vision.detect import Blob, find_blob
 from controller.vision.errors import InvalidImageError
+from controller.vision.rowstats import upper_medians
 
 #: Half-length (px) of each edge profile either side of the initial ellipse.
 PROFILE_HALF_LENGTH = 5.0
@@ -104,6 +105,8 @@ class StillEdgeScan:
         *distorted* full-sensor pixels.
     frame : ndarray of int, shape (m,)
         The frame (index into the stack) of each point, ascending.
+    ray : ndarray of int, shape (m,)
+        The ray of each point (ascending within a frame).
     n_rays : int
         Rays cast per frame.
     blur_variance : ndarray, shape (N,)
@@ -114,6 +117,7 @@ class StillEdgeScan:
 
     points: np.ndarray
     frame: np.ndarray
+    ray: np.ndarray
     n_rays: int
     blur_variance: np.ndarray
     blob: Blob
@@ -169,18 +173,6 @@ def _circular_mean9(values: np.ndarray) -> np.ndarray:
         v = values[0]
         return np.convolve(np.concatenate([v[-4:], v, v[:4]]), _LOCAL_KERNEL, mode="valid")[None]
     return uniform_filter1d(values, 9, axis=1, mode="wrap")
-
-
-def _upper_medians(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Per row of ``values`` (N, R), the upper middle of its ``valid`` entries (NaN: none valid).
-
-    For one row this is ``np.partition(v, n // 2)[n // 2]``, the element the
-    single-image scan takes (``np.median`` would average the middle pair).
-    """
-    counts = valid.sum(axis=1)
-    ordered = np.sort(np.where(valid, values, np.inf), axis=1)
-    med = np.take_along_axis(ordered, np.minimum(counts // 2, values.shape[1] - 1)[:, None], axis=1)[:, 0]
-    return np.where(counts > 0, med, np.nan)
 
 
 def _profile_variances(moments: np.ndarray, edge: np.ndarray) -> np.ndarray:
@@ -325,7 +317,7 @@ def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int],
         if n_frames > 1:
             per_ray = np.zeros((n_frames, n_rays))
             per_ray.ravel()[rows] = var
-            blur = np.maximum(_upper_medians(per_ray, good) - PROFILE_STEP**2 / 12, 0.0)
+            blur = np.maximum(upper_medians(per_ray, good) - PROFILE_STEP**2 / 12, 0.0)
         elif len(var):  # one frame: scalars, a third of the array calls
             med = float(np.partition(var, len(var) // 2)[len(var) // 2])
             blur = np.array([max(med - PROFILE_STEP**2 / 12, 0.0)])
@@ -443,4 +435,6 @@ def scan_edges_still(
     for grey, out in zip(greys, samples, strict=True):
         _sample(grey[blob.y0 : blob.y1, blob.x0 : blob.x1], rays, out)
     pts, rows, blur = _edges(samples.astype(np.float64), rays, offset, blur_variance)
-    return StillEdgeScan(points=pts, frame=rows // rays.n, n_rays=rays.n, blur_variance=blur, blob=blob)
+    frame = rows // rays.n
+    return StillEdgeScan(points=pts, frame=frame, ray=rows - frame * rays.n, n_rays=rays.n,
+                         blur_variance=blur, blob=blob)

@@ -9,7 +9,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from controller.vision.conic import MAX_OUTLIER_FRACTION, ellipse_of, robust_fit
+from controller.vision.conic import MAX_OUTLIER_FRACTION, ConicFit, ellipse_of, robust_fit
 from controller.vision.detect import as_grey
 from controller.vision.edges import scan_edges
 from controller.vision.errors import BallOccludedError, InvalidImageError, UnknownMethodError
@@ -210,7 +210,12 @@ def measure_edge_points(ideal: np.ndarray, n_rays: int, camera: Camera, radius: 
     result as :func:`measure_ball` does; raises the same
     :class:`BallOccludedError`.
     """
-    fit = robust_fit(ideal)
+    return measure_fit(robust_fit(ideal), ideal, n_rays, camera, radius, method)
+
+
+def measure_fit(fit: ConicFit, ideal: np.ndarray, n_rays: int, camera: Camera, radius: float,
+                method: str = "exact") -> BallMeasurement:
+    """:func:`measure_edge_points` after the ellipse fit ``fit`` of the points ``ideal`` (n, 2)."""
     n_used = int(np.count_nonzero(fit.inliers))
     n_rejected = n_rays - n_used
     if n_rejected > MAX_OUTLIER_FRACTION * n_rays:

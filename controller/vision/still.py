@@ -3,8 +3,9 @@
 :func:`measure_still` gives each frame the same measurement
 :func:`controller.vision.measure_ball` would, but finds the blob once (on
 the stack's mean image) and runs the edge arithmetic and the undistortion of
-all frames at once (:func:`controller.vision.edges.scan_edges_still`); only
-the ellipse fit and the back-projection remain per frame. A frame costs
+all frames at once (:func:`controller.vision.edges.scan_edges_still`), and
+fits all frames' ellipses together (:mod:`controller.vision.conic_batch`);
+only the back-projection and the checks remain per frame. A frame costs
 about a fifth of a separate measurement.
 """
 
@@ -14,6 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from controller.vision.conic_batch import robust_fits
 from controller.vision.detect import as_grey
 from controller.vision.edges import scan_edges_still
 from controller.vision.errors import InvalidImageError, UnknownMethodError, VisionError
@@ -21,7 +23,7 @@ from controller.vision.measure import (
     METHODS,
     BallMeasurement,
     check_radius,
-    measure_edge_points,
+    measure_fit,
     undistort_points,
 )
 from delta.camera import Camera
@@ -71,10 +73,18 @@ def measure_still(
     offset = (roi.u0, roi.v0) if roi is not None else (0, 0)
     scan = scan_edges_still(greys, offset)
     ideal = undistort_points(scan.points, camera) if len(scan.points) else scan.points
+    # Every frame's points on its rays' slots, for the fits of all frames at once.
+    shape = (len(greys), scan.n_rays)
+    x, y, valid = np.zeros(shape), np.zeros(shape), np.zeros(shape, bool)
+    slots = (scan.frame, scan.ray)
+    x[slots], y[slots], valid[slots] = ideal[:, 0], ideal[:, 1], True
     results: list[BallMeasurement | VisionError] = []
-    for pts in scan.split(ideal):
+    for fit, pts in zip(robust_fits(x, y, valid), scan.split(ideal), strict=True):
+        if isinstance(fit, VisionError):
+            results.append(fit)
+            continue
         try:
-            results.append(measure_edge_points(pts, scan.n_rays, camera, radius, method))
+            results.append(measure_fit(fit, pts, scan.n_rays, camera, radius, method))
         except VisionError as exc:
             results.append(exc)
     return results

@@ -35,14 +35,17 @@ def _frames(n, seed, c=C, win=None):
 
 
 @pytest.mark.parametrize("method", ["exact", "paper", "naive"])
-def test_identical_frames_give_the_single_frame_measurement_exactly(method):
+def test_identical_frames_give_the_single_frame_measurement(method):
     # A stack of copies: its mean image is the frame, so the rays, levels and
-    # every edge point are the single-frame scan's; the numbers must match bit for bit.
+    # every edge point are the single-frame scan's, bit for bit. The ellipse
+    # fits are the same least-squares problem, solved in float64 here and by
+    # cv2.fitEllipseDirect (float32 output: ~1e-7 relative) one by one, so the
+    # positions agree to 2e-8 m (measured: 8e-9 m at 0.45 m).
     (img,), win = _frames(1, 0)
     one = measure_ball(img, CAM, BALL_RADIUS, method=method, roi=win)
     for r in measure_still([img] * 3, CAM, BALL_RADIUS, method=method, roi=win):
         assert isinstance(r, BallMeasurement)
-        np.testing.assert_array_equal(r.position, one.position)
+        np.testing.assert_allclose(r.position, one.position, rtol=0, atol=2e-8)
         np.testing.assert_array_equal(r.edge_points, one.edge_points)
         assert r.flags == one.flags
 
