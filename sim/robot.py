@@ -291,7 +291,7 @@ class DeltaMechanism:
 
     def platform_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Platform centre P (m, shape (3,)) and rotation R_robot_platform (3x3)."""
-        pos, orn = pb.getBasePositionAndOrientation(self.platform, physicsClientId=self.client)
+        pos, orn = pb.getBasePositionAndOrientation(self.platform, self.client)
         R = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
         return np.array(pos), R
 

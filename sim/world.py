@@ -219,6 +219,12 @@ def _trilaterate(c: list[tuple[float, float, float]], r: list[float]):
             az + x * uz + y * vz + z * nz]
 
 
+def _three_floats(x) -> bool:
+    """A list or tuple of exactly three Python floats."""
+    return (type(x) in (list, tuple) and len(x) == 3 and type(x[0]) is float
+            and type(x[1]) is float and type(x[2]) is float)
+
+
 class World:
     """The simulated robot, ball and camera; see the module docstring.
 
@@ -258,6 +264,7 @@ class World:
             theta_home = ik(cfg.params, np.asarray(cfg.home, float)) + self._theta0
             self.mechanism = DeltaMechanism(self.client, cfg.params, cfg.mechanism, theta_home)
             self._true_mount = cfg.true_mount
+            self._mount_identity = bool(np.array_equal(self._true_mount.R_robot_cam, np.eye(3)))
             self._guard = BoundaryGuard(cfg.params)
             self._steps = 0
             self._frame_index = 0
@@ -378,13 +385,17 @@ class World:
 
     def command(self, q_ref: np.ndarray, qd_ref: np.ndarray | None) -> None:
         """Set the joint ramp (see :meth:`SimRobot.command_joints`)."""
-        q = np.asarray(q_ref, dtype=float)
-        qd = np.zeros(3) if qd_ref is None else np.asarray(qd_ref, dtype=float)
-        if q.shape != (3,) or qd.shape != (3,):
-            raise SimError(f"q_ref and qd_ref must have shape (3,), got {q.shape} and {qd.shape}")
-        ql, qdl = q.tolist(), qd.tolist()
+        if qd_ref is None:
+            qd_ref = [0.0, 0.0, 0.0]
+        if _three_floats(q_ref) and _three_floats(qd_ref):
+            ql, qdl = list(q_ref), list(qd_ref)  # lists of floats: no numpy round trip
+        else:
+            q, qd = np.asarray(q_ref, dtype=float), np.asarray(qd_ref, dtype=float)
+            if q.shape != (3,) or qd.shape != (3,):
+                raise SimError(f"q_ref and qd_ref must have shape (3,), got {q.shape} and {qd.shape}")
+            ql, qdl = q.tolist(), qd.tolist()
         if not all(map(math.isfinite, ql + qdl)):
-            raise SimError(f"joint command must be finite, got q_ref={q.tolist()}, qd_ref={qd.tolist()}")
+            raise SimError(f"joint command must be finite, got q_ref={ql}, qd_ref={qdl}")
         # A reference with no assembly, or at the stretched/folded boundary,
         # would tear the closed chain apart: refuse it (now and one frame ahead
         # on the ramp) instead of flailing.
@@ -479,7 +490,9 @@ class World:
     def camera_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """True camera pose: ``R_world_cam`` (3x3) and optical centre ``t_world_cam`` (m)."""
         P, R = self.mechanism.platform_pose()
-        return R @ self._true_mount.R_robot_cam, P + R @ self._true_mount.offset
+        # R @ I is R exactly: skip the product for the default mount.
+        R_wc = R if self._mount_identity else R @ self._true_mount.R_robot_cam
+        return R_wc, P + R @ self._true_mount.offset
 
     def next_frame(self, window: Window | None = None) -> Frame:
         cfg = self.config
