@@ -71,29 +71,32 @@ def _physics(duration: float) -> tuple[float, float]:
 def _centroid(frame, u: float, v: float) -> tuple[float, float]:
     """The loop's stand-in vision: centroid (px) of the pixels above 130; (u, v) if none.
 
-    Column and row counts of the 0/1 mask by two matrix-vector products
-    (exact: integer sums far below 2**53), ~2x cheaper than
-    ``np.count_nonzero(mask, axis=...)`` and ~6x cheaper than ``np.nonzero``.
+    Column and row counts of the 0/1 mask by two matrix-vector products,
+    ~2x cheaper than ``np.count_nonzero(mask, axis=...)`` and ~6x cheaper
+    than ``np.nonzero``. Exact: every partial sum is an integer at most
+    ``h w max(h, w)``, in float32 when that is below 2**24 (a window), else
+    in float64.
     """
-    mask = np.greater(frame.image, 130).astype(np.float64)
-    height, width = mask.shape
-    per_col = _ones(height) @ mask
+    height, width = frame.image.shape
+    dtype = np.float32 if height * width * max(height, width) < 2**24 else np.float64
+    mask = np.greater(frame.image, 130).astype(dtype)
+    per_col = _ones(height, dtype) @ mask
     count = float(per_col.sum())
     if not count:
         return u, v
-    per_row = mask @ _ones(width)
-    return (frame.window.u0 + float(per_col @ _arange(width)) / count,
-            frame.window.v0 + float(per_row @ _arange(height)) / count)
+    per_row = mask @ _ones(width, dtype)
+    return (frame.window.u0 + float(per_col @ _arange(width, dtype)) / count,
+            frame.window.v0 + float(per_row @ _arange(height, dtype)) / count)
 
 
-@functools.lru_cache(maxsize=8)
-def _ones(n: int) -> np.ndarray:
-    return np.ones(n)
+@functools.lru_cache(maxsize=16)
+def _ones(n: int, dtype) -> np.ndarray:
+    return np.ones(n, dtype=dtype)
 
 
-@functools.lru_cache(maxsize=8)
-def _arange(n: int) -> np.ndarray:
-    return np.arange(n, dtype=float)
+@functools.lru_cache(maxsize=16)
+def _arange(n: int, dtype) -> np.ndarray:
+    return np.arange(n, dtype=dtype)
 
 
 def _loop(duration: float, window_size: int | None) -> tuple[float, float]:
