@@ -404,6 +404,8 @@ class InHandCamera:
                          and max(self.background, self.ball_level) + extreme < 255)
         self._bodies_seen = -1
         self._others_visible = True
+        self._rect_key: tuple[int, int, int, int] | None = None
+        self._rect: tuple[np.ndarray, np.ndarray] = ()
 
     # ------------------------------------------------------------ scene
     def add_ball(self, radius: float = BALL_RADIUS, position=(0.0, 0.0, 0.0)) -> Ball:
@@ -676,14 +678,31 @@ class InHandCamera:
             sub = self._sensor_rect(window, u0, u1, v0, v1)
             if sub is None:
                 return None, None
-            rows = slice(window.v0 + sub[0].start, window.v0 + sub[0].stop)
-            cols = slice(window.u0 + sub[1].start, window.u0 + sub[1].stop)
+            taps, weights = self._rect_tables(window.v0 + sub[0].start, window.v0 + sub[0].stop,
+                                              window.u0 + sub[1].start, window.u0 + sub[1].stop)
             # Every tap lies inside the grid by construction: mode="wrap" (no
             # bounds check) gives the same values ~25 % faster.
-            taps = grid.ravel().take(index.taps[:, rows, cols], mode="wrap")
-            return sub, np.einsum("k...,k...->...", taps, self._weights[:, rows, cols])
+            return sub, np.einsum("k...,k...->...", grid.ravel().take(taps, mode="wrap"), weights)
         finally:
             padded[...] = 0.0
+
+    def _rect_tables(self, r0: int, r1: int, c0: int, c1: int) -> tuple[np.ndarray, np.ndarray]:
+        """Contiguous copies of the taps (intp) and weights of sensor rows r0:r1, columns c0:c1.
+
+        The last rectangle's copies are kept: a tracked ball (or a still
+        scene) stays on the same sensor rectangle frame after frame, and
+        gathering through contiguous tables costs about half of slicing the
+        sensor-wide ones afresh (fewer, longer memory runs). They are a
+        cache of constant lookup tables only; every frame is rendered and
+        resampled anew. The same numbers either way (einsum sums the nine
+        taps in the same order for both layouts; tested).
+        """
+        key = (r0, r1, c0, c1)
+        if self._rect_key != key:
+            self._rect = (self._index.taps[:, r0:r1, c0:c1].astype(np.intp),
+                          np.ascontiguousarray(self._weights[:, r0:r1, c0:c1]))
+            self._rect_key = key
+        return self._rect
 
     def _sensor_rect(self, window: Window, u0: int, u1: int, v0: int, v1: int):
         """Window slices of a sensor rectangle holding every pixel whose footprint meets [u0, u1] x [v0, v1].

@@ -11,12 +11,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from delta.camera import BALL_RADIUS, Camera
 from delta.errors import UnreachablePoseError
+from delta.interfaces import Window
 from delta.kinematics import ik
 from delta.params import DeltaParams
 from delta.workspace import sample_workspace
 from sim import trajectories
-from sim.render import CameraPose, view_matrix
+from sim.render import CameraPose, InHandCamera, view_matrix
 from sim.world import World, WorldConfig
 
 
@@ -93,3 +95,24 @@ def test_pose_geometry_in_scalars_equals_the_array_formulas():
         expected[:3, :3] = rows
         expected[:3, 3] = [-sum(rows[k][r] * pose.t_world_cam[r] for r in range(3)) for k in range(3)]
         assert view_matrix(pose) == expected.T.ravel().tolist()
+
+
+def test_window_renders_reusing_the_rectangle_tables_are_unchanged():
+    """The kept contiguous taps/weights of the last sensor rectangle give the same coverage."""
+    cam = InHandCamera(Camera.default())
+    try:
+        ball = cam.add_ball(BALL_RADIUS, (0.0, 0.0, 0.5))
+        pose = CameraPose(np.eye(3), np.zeros(3))
+        window = Window(270, 190, 96, 96)
+        hits = 0
+        for dx in np.linspace(0.0, 2e-4, 6):  # sub-pixel moves: mostly the same rectangle
+            ball.move(np.array([0.01 + dx, -0.005, 0.5]))
+            key = cam._rect_key
+            kept = cam.render_coverage(pose, window)
+            hits += cam._rect_key == key
+            cam._rect_key = None  # force fresh tables
+            fresh = cam.render_coverage(pose, window)
+            np.testing.assert_array_equal(kept, fresh)
+        assert hits >= 3  # the cache was actually exercised
+    finally:
+        cam.close()
