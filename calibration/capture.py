@@ -121,16 +121,14 @@ def _measure_still(measure: Measure, frames: Sequence[Frame],
                    errors: tuple[type[BaseException], ...]) -> list[np.ndarray | None]:
     """Each frame's ball centre (None: rejected), with ``measure.many`` when the measure has it.
 
-    Frames of one still pose and window may be measured together; a measure
-    without ``many`` is called frame by frame, and a frame it raises
-    ``errors`` on is rejected. ``many`` raising ``errors`` rejects them all.
+    Frames of one still pose and window may be measured together (``many``
+    raising ``errors`` means none of them shows a measurable ball; it
+    propagates); a measure without ``many`` is called frame by frame, and a
+    frame it raises ``errors`` on is rejected.
     """
     many = getattr(measure, "many", None)
     if many is not None:
-        try:
-            return list(many(frames))
-        except errors:
-            return [None] * len(frames)
+        return list(many(frames))
     out: list[np.ndarray | None] = []
     for frame in frames:
         try:
@@ -222,7 +220,10 @@ class _Session:
         frames = [self.robot.next_frame(window) for _ in range(n - 1)]
         self.stats.frames_measuring += len(frames)
         qs += [np.asarray(f.q, dtype=float) for f in frames]
-        measured = _measure_still(self.measure, frames, self.errors) if frames else []
+        try:
+            measured = _measure_still(self.measure, frames, self.errors) if frames else []
+        except self.errors as exc:
+            return None, f"the ball is not measurable in the {window.width}x{window.height} window: {exc}"
         positions = [pos, *(p for p in measured if p is not None)]
         rejected = len(measured) + 1 - len(positions)
         P = np.array(positions)

@@ -7,6 +7,7 @@ from calib_fakes import FakeMeasure, FakeRobot, pose_set
 from calibration import model
 from calibration.capture import CaptureSettings, capture, merge
 from calibration.errors import BallNotVisibleError
+from controller.vision import BallNotVisibleError as VisionBallNotVisible
 from calibration.solver import solve
 from delta import DeltaParams
 from delta.interfaces import RobotInterface
@@ -82,3 +83,39 @@ def test_a_part_without_visible_poses_merges_into_skips():
     assert merged.n_poses == 4 and [s.index for s in merged.skipped] == [4, 5, 6, 7]
     with pytest.raises(BallNotVisibleError, match="could not be measured at any pose"):
         merge([blind])
+
+
+class _StillMeasure(FakeMeasure):
+    """A fake vision that measures a still pose's frames together, like the real one."""
+
+    def __init__(self, robot, rng, drop=(), fail=False):
+        super().__init__(robot, rng)
+        self.drop, self.fail, self.batches = set(drop), fail, []
+
+    def many(self, frames):
+        self.batches.append(len(frames))
+        if self.fail:
+            raise VisionBallNotVisible("no ball in view: uniform image")
+        return [None if j in self.drop else self(f)[0] for j, f in enumerate(frames)]
+
+
+def test_still_pose_frames_are_measured_together_and_rejections_counted():
+    truth = DeltaParams.table1()
+    robot = FakeRobot(truth)
+    measure = _StillMeasure(robot, np.random.default_rng(3), drop=(2, 5))
+    data = capture(robot, pose_set(60, 2).q[:3], CaptureSettings(n_images=10), measure=measure)
+    # One full frame alone, the other 9 of each pose in one batch; 2 of them
+    # rejected (and perhaps one more by the 5-robust-sigma test on 8 samples).
+    assert measure.batches == [9, 9, 9]
+    rejected = np.array(data.meta["frames_rejected"])
+    assert np.all(rejected >= 2) and np.all(data.n_images + rejected == 10)
+
+
+def test_a_window_without_a_measurable_ball_skips_the_pose_with_the_reason():
+    truth = DeltaParams.table1()
+    robot = FakeRobot(truth)
+    q = pose_set(60, 2).q[:2]
+    data = capture(robot, q, CaptureSettings(n_images=6), allow_empty=True,
+                   measure=_StillMeasure(robot, np.random.default_rng(4), fail=True))
+    assert data.n_poses == 0 and len(data.skipped) == 2
+    assert "not measurable in the" in data.skipped[0].reason and "uniform image" in data.skipped[0].reason
