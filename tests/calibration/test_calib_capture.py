@@ -7,8 +7,8 @@ from calib_fakes import FakeMeasure, FakeRobot, pose_set
 from calibration import model
 from calibration.capture import CaptureSettings, capture, merge
 from calibration.errors import BallNotVisibleError
-from controller.vision import BallNotVisibleError as VisionBallNotVisible
 from calibration.solver import solve
+from controller.vision import BallNotVisibleError as VisionBallNotVisible
 from delta import DeltaParams
 from delta.interfaces import RobotInterface
 from delta.kinematics import fk, ik
