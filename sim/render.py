@@ -405,6 +405,8 @@ class InHandCamera:
         self._bodies_seen = -1
         self._others_visible = True
         self._rect_key: tuple[int, int, int, int] | None = None
+        self._box_key: tuple | None = None
+        self._box_plan = None
         self._rect: tuple[np.ndarray, np.ndarray] = ()
 
     # ------------------------------------------------------------ scene
@@ -660,12 +662,14 @@ class InHandCamera:
         """
         u0, u1 = min(b[0] for b in boxes), max(b[1] for b in boxes)
         v0, v1 = min(b[2] for b in boxes), max(b[3] for b in boxes)
-        if not self._inside_ideal_region(window, u0, u1, v0, v1):
-            U0, V0, Wr, Hr = self._ideal_region(window)
-            u0, u1 = max(U0, u0), min(U0 + Wr - 1, u1)
-            v0, v1 = max(V0, v0), min(V0 + Hr - 1, v1)
-        if u0 > u1 or v0 > v1:
+        key = (window, u0, u1, v0, v1)
+        if key != self._box_key:
+            # Pure geometry of (window, box), kept for the next frame (a
+            # tracked ball's box rarely changes from one frame to the next).
+            self._box_key, self._box_plan = key, self._box_plan_of(window, u0, u1, v0, v1)
+        if self._box_plan is None:
             return None, None
+        (u0, u1, v0, v1), sub = self._box_plan
         index, grid, pad = self._index, self._grid, BOX_PAD
         # Grid rows / columns of the padded box (the grid's margin holds the padding).
         gr, gc = v0 - index.V0, u0 - index.U0
@@ -675,9 +679,6 @@ class InHandCamera:
             grid[gr:gr + h, gc:gc + w] = self._render_ideal(view, u0, v0, w, h)
             for ball, cc, geometry in zip(self.balls, c_cams, drawn, strict=True):
                 self._fill_hole(padded, u0 - pad, v0 - pad, cc, ball.radius, geometry)
-            sub = self._sensor_rect(window, u0, u1, v0, v1)
-            if sub is None:
-                return None, None
             taps, weights = self._rect_tables(window.v0 + sub[0].start, window.v0 + sub[0].stop,
                                               window.u0 + sub[1].start, window.u0 + sub[1].stop)
             # Every tap lies inside the grid by construction: mode="wrap" (no
@@ -685,6 +686,21 @@ class InHandCamera:
             return sub, np.einsum("k...,k...->...", grid.ravel().take(taps, mode="wrap"), weights)
         finally:
             padded[...] = 0.0
+
+    def _box_plan_of(self, window: Window, u0: int, u1: int, v0: int, v1: int):
+        """The rendered box (ideal px, clipped to the window's ideal region) and the sensor slices.
+
+        ``((u0, u1, v0, v1), sub)``, or None when nothing of the box can reach
+        the window (the frame is then all backdrop).
+        """
+        if not self._inside_ideal_region(window, u0, u1, v0, v1):
+            U0, V0, Wr, Hr = self._ideal_region(window)
+            u0, u1 = max(U0, u0), min(U0 + Wr - 1, u1)
+            v0, v1 = max(V0, v0), min(V0 + Hr - 1, v1)
+        if u0 > u1 or v0 > v1:
+            return None
+        sub = self._sensor_rect(window, u0, u1, v0, v1)
+        return None if sub is None else ((u0, u1, v0, v1), sub)
 
     def _rect_tables(self, r0: int, r1: int, c0: int, c1: int) -> tuple[np.ndarray, np.ndarray]:
         """Contiguous copies of the taps (intp) and weights of sensor rows r0:r1, columns c0:c1.

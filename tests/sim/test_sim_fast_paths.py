@@ -98,7 +98,7 @@ def test_pose_geometry_in_scalars_equals_the_array_formulas():
 
 
 def test_window_renders_reusing_the_rectangle_tables_are_unchanged():
-    """The kept contiguous taps/weights of the last sensor rectangle give the same coverage."""
+    """The kept box geometry and rectangle taps/weights of the last frame: the same coverage."""
     cam = InHandCamera(Camera.default())
     try:
         ball = cam.add_ball(BALL_RADIUS, (0.0, 0.0, 0.5))
@@ -110,7 +110,7 @@ def test_window_renders_reusing_the_rectangle_tables_are_unchanged():
             key = cam._rect_key
             kept = cam.render_coverage(pose, window)
             hits += cam._rect_key == key
-            cam._rect_key = None  # force fresh tables
+            cam._rect_key = cam._box_key = None  # force fresh tables and box geometry
             fresh = cam.render_coverage(pose, window)
             np.testing.assert_array_equal(kept, fresh)
         assert hits >= 3  # the cache was actually exercised
