@@ -6,7 +6,8 @@ Prints JSON:
   noisy), and of LM and TRF;
 * ``frame_ms``: capture cost per measured frame on the simulator (one world,
   one core, a few poses x 200 images; with and without the static-scene
-  shortcuts) and its split into vision and the rest;
+  shortcuts) and its split into vision (frame by frame, and as the capture
+  measures a pose's frames: together) and the rest;
 * ``synthetic``: parameter errors vs reported standard errors on noisy
   synthetic data of the Table 1 robot (the solver alone, no simulator);
 * with ``--full``: the paper-size simulator run (300 poses x 500 images,
@@ -19,6 +20,8 @@ so medians of repeats are quoted.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import time
 from pathlib import Path
@@ -83,7 +86,7 @@ def bench_frames(n_poses: int, n_images: int) -> dict:
             "render_counts": info["render_counts"]}
     # The vision alone on the same kind of frames, for the split.
     from calibration.capture import _Session, vision_measure
-    from controller.vision import measure_ball
+    from controller.vision import measure_ball, measure_still
     from sim.world import World, WorldConfig
     with World(WorldConfig(), seed=0, ball=DEFAULT_BALL) as world:
         session = _Session(world.robot, CaptureSettings(), vision_measure(world.robot.camera))
@@ -96,6 +99,10 @@ def bench_frames(n_poses: int, n_images: int) -> dict:
         cam = world.robot.camera
         per = _median_time(lambda: [measure_ball(f.image, cam, 0.019, roi=f.window) for f in frames], 3)
         out["vision_ms_per_frame"] = per / len(frames) * 1e3
+        # ...and as the capture measures them: together (measure_still).
+        images = [f.image for f in frames]
+        per = _median_time(lambda: measure_still(images, cam, 0.019, roi=window), 3)
+        out["vision_still_ms_per_frame"] = per / len(frames) * 1e3
         out["window_px"] = [window.width, window.height]
     return out
 
@@ -104,7 +111,8 @@ def bench_full(out_dir: Path) -> dict:
     from evaluation.cli import main
 
     t = time.perf_counter()
-    code = main(["calibrate", "--out", str(out_dir), "--quiet"])
+    with contextlib.redirect_stdout(io.StringIO()):  # the command's summary: this prints JSON only
+        code = main(["calibrate", "--out", str(out_dir), "--quiet"])
     wall = time.perf_counter() - t
     report = json.loads((out_dir / "calibration.json").read_text())
     return {"exit_code": code, "wall_s": wall, "capture_wall_s": report["timings"]["capture_wall_s"],
