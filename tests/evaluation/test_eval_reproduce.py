@@ -36,14 +36,14 @@ def test_calibrated_beats_nominal_and_oracle_is_not_worse(short_run):
     table = json.loads((short_run / "table2.json").read_text())
     assert set(table["aggregate"]) >= {"nominal", "calibrated", "as_built"}
     agg = table["aggregate"]
-    # Measured on this short run over seeds 0-5: +21 % to +31 % in aggregate, per trajectory
-    # +16 % to +35 %. 8 % leaves room for the spread of 4 s trials.
+    # Measured on this short run over seeds 0-5: +18 % to +29 % in aggregate, per trajectory
+    # +9 % to +35 %. 8 % leaves room for the spread of 4 s trials.
     assert agg["calibrated"] < 0.92 * agg["nominal"]
     assert agg["as_built"] < 0.92 * agg["nominal"]
     for name, row in table["trajectories"].items():
         assert row["calibrated"] < row["nominal"], name
     # The calibrated set is within ~0.01 mm of the truth, so oracle and calibrated trials differ
-    # by trial noise only: oracle/calibrated measured 0.995-1.057 over seeds 0-5.
+    # by trial noise only: oracle/calibrated measured 0.958-1.019 over seeds 0-5.
     assert agg["as_built"] <= 1.10 * agg["calibrated"]
 
 
