@@ -4,7 +4,8 @@ For each ball centre on a grid (image centre to corners, depth 0.3-0.8 m) and
 each renderer (the exact renderer ``sim.exact_render``; the PyBullet in-hand
 camera ``sim.render`` when available), the noiseless image and ``--n-noise``
 noisy images (sigma = ``--noise`` grey levels) are measured with every
-method. Reported per cell: bias (norm of the mean 3-D error) and depth-scale
+method, and once more all together (``exact-still``: ``measure_still``, as a
+calibration pose's frames are). Reported per cell: bias (norm of the mean 3-D error) and depth-scale
 bias (mean Z error), both in % of depth, and the spread (norm of the per-axis
 standard deviation of one frame) in % of depth.
 
@@ -22,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.vision import VisionError, measure_ball
+from controller.vision import BallMeasurement, VisionError, measure_ball, measure_still
 from controller.vision.conic import fit_conic
 from controller.vision.exact import cone_from_conic
 from controller.vision.paper import measure_paper
@@ -30,6 +31,9 @@ from delta.camera import BALL_RADIUS, Camera
 from sim.exact_render import ball_coverage, image_from_coverage
 
 METHODS = ("exact", "paper", "naive")
+#: ``exact`` on the frames of one cell measured together (``measure_still``).
+STILL = "exact-still"
+ALL_METHODS = (*METHODS, "paper-simplified", STILL)
 DEPTHS = (0.3, 0.45, 0.6, 0.8)
 #: Where the ball's centre projects, as fractions of the half image (distorted px).
 FIELD = ((0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.9, 0.0), (0.0, 0.9),
@@ -82,6 +86,15 @@ def _measure(img: np.ndarray, camera: Camera) -> dict[str, np.ndarray | None]:
     return out
 
 
+def _still_positions(images: list[np.ndarray], camera: Camera) -> list[np.ndarray | None]:
+    """``exact`` positions of frames of a still ball measured together (None: rejected or flagged)."""
+    try:
+        results = measure_still(images, camera, BALL_RADIUS, method="exact")
+    except VisionError:
+        return [None] * len(images)
+    return [r.position if isinstance(r, BallMeasurement) and r.ok else None for r in results]
+
+
 def run(n_noise: int, noise: float, seed: int, use_sim: bool) -> dict:
     camera = Camera.default()
     rng = np.random.default_rng(seed)
@@ -95,9 +108,14 @@ def run(n_noise: int, noise: float, seed: int, use_sim: bool) -> dict:
         for c in grid(camera):
             cov = render(c)
             theta = float(np.degrees(np.arccos(c[2] / np.linalg.norm(c))))
-            clean = _measure(image_from_coverage(cov), camera)
-            noisy = [_measure(image_from_coverage(cov, rng=rng, noise_sigma=noise), camera)
-                     for _ in range(n_noise)]
+            clean_img = image_from_coverage(cov)
+            clean = _measure(clean_img, camera)
+            images = [image_from_coverage(cov, rng=rng, noise_sigma=noise) for _ in range(n_noise)]
+            noisy = [_measure(img, camera) for img in images]
+            # The same frames measured together, as a calibration pose's are.
+            clean[STILL] = _still_positions([clean_img], camera)[0]
+            for r, pos in zip(noisy, _still_positions(images, camera), strict=True):
+                r[STILL] = pos
             for m in clean:
                 row = {"renderer": rname, "method": m, "center": c.tolist(), "depth": float(c[2]),
                        "off_axis_deg": theta}
@@ -117,7 +135,7 @@ def run(n_noise: int, noise: float, seed: int, use_sim: bool) -> dict:
                 rows.append(row)
     summary = {}
     for rname in renderers:
-        for m in (*METHODS, "paper-simplified"):
+        for m in ALL_METHODS:
             sel = [r for r in rows if r["renderer"] == rname and r["method"] == m]
             s = {}
             for key in ("noiseless_bias_pct", "noisy_bias_pct", "noisy_spread_pct"):
@@ -151,7 +169,7 @@ def plot(result: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     renderers = sorted({r["renderer"] for r in result["rows"]})
-    methods = (*METHODS, "paper-simplified")
+    methods = ALL_METHODS
     fig, axes = plt.subplots(len(renderers), len(methods), figsize=(4 * len(methods), 3.4 * len(renderers)),
                              squeeze=False, sharey=True)
     colours = dict(zip(DEPTHS, ("tab:blue", "tab:green", "tab:orange", "tab:red"), strict=True))
