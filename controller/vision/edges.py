@@ -262,23 +262,25 @@ def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int],
     blob = rays.blob
     polarity, bg = blob.polarity, blob.background
     n_frames, n_rays, n = prof.shape
-    # Levels with the ball's polarity (+: ball brighter), (N, R) each; the
+    # All rays of all frames as rows of one (N R, S) array: contiguous 2-D
+    # operations, the per-frame shape (N, R) only where neighbours matter.
+    flat = prof.reshape(n_frames * n_rays, n)
+    # Levels with the ball's polarity (+: ball brighter), (N R,) each; the
     # normalised profile (prof - outside) / (inside - outside) does not depend on it.
-    levels = prof @ _SIGNED_LEVELS[polarity].T
-    inside, outside = levels[..., 0], levels[..., 1]
+    inside, outside = _SIGNED_LEVELS[polarity] @ flat.T
     contrast = polarity * (blob.foreground - bg)
     span = inside - outside
     # Drop rays whose levels are off (specular spot, occluder, neighbour):
     # inside levels against their 8 neighbours' (around the circle) so that smooth shading passes.
-    local = _circular_mean9(inside)
+    local = _circular_mean9(inside.reshape(n_frames, n_rays)).ravel()
     tol = LEVEL_OUTLIER_FRACTION * contrast
     # 0 outside .. 1 inside, with each ray's own levels (robust to shading):
     # the first (outermost) sample above the half level, found on the raw
     # profile against each ray's half level.
     span_c = np.maximum(span, 1e-3)
     half = outside + 0.5 * span_c
-    above = prof > half[..., None] if polarity > 0 else prof < (-half)[..., None]
-    kr = np.argmax(above, axis=2)  # no crossing: 0, which fails the window check below
+    above = flat > half[:, None] if polarity > 0 else flat < (-half)[:, None]
+    kr = np.argmax(above, axis=1)  # no crossing: 0, which fails the window check below
     wmax = EDGE_WINDOW_SAMPLES
     good = ((np.abs(inside - local) < tol) & (np.abs(outside - polarity * bg) < tol) & (span > 0.5 * contrast)
             & (kr > wmax) & (kr < n - wmax))
@@ -288,19 +290,18 @@ def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int],
     else:
         frame = rows // n_rays
         ray = rows - frame * n_rays
-    kr = kr.ravel()[rows]
+    kr = kr[rows]
     # The widest window around each crossing (outermost sample first) and
     # its moments (see _window_weights), normalised afterwards (they are
     # linear in the profile): 0 outside .. 1 inside, each ray's own levels.
     # (a strided view of every window position; indexing it copies only the rows' windows)
-    flat = prof.reshape(n_frames * n_rays, n)
     windows = np.ndarray((len(flat), n - _N_WINDOW + 1, _N_WINDOW), flat.dtype, flat,
                          strides=(flat.strides[0], flat.strides[1], flat.strides[1]))
     seg = windows[rows, kr - (wmax + 1)]
     mom = seg @ _WEIGHTS
-    inv_span = polarity / span_c.ravel()[rows]  # 1 / (raw inside - raw outside)
+    inv_span = polarity / span_c[rows]  # 1 / (raw inside - raw outside)
     # (Polarity folded in: raw profiles go with raw levels.)
-    out_rows = polarity * outside.ravel()[rows]
+    out_rows = polarity * outside[rows]
     # The edge is where a sharp step would put the same "ink": the integral of
     # the normalised profile over a window around the crossing (trapezoid
     # rule). Unlike the half-level crossing it has no error that depends on
@@ -317,7 +318,8 @@ def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int],
         if n_frames > 1:
             per_ray = np.zeros((n_frames, n_rays))
             per_ray.ravel()[rows] = var
-            blur = np.maximum(upper_medians(per_ray, good) - PROFILE_STEP**2 / 12, 0.0)
+            blur = np.maximum(upper_medians(per_ray, good.reshape(n_frames, n_rays)) - PROFILE_STEP**2 / 12,
+                              0.0)
         elif len(var):  # one frame: scalars, a third of the array calls
             med = float(np.partition(var, len(var) // 2)[len(var) // 2])
             blur = np.array([max(med - PROFILE_STEP**2 / 12, 0.0)])
