@@ -107,6 +107,8 @@ class VisionMeasure:
         """Ball centres (m, camera frame) of frames of one window of a still ball; None: unusable."""
         from controller.vision import BallMeasurement, measure_still
 
+        if not frames:
+            return []
         results = measure_still([f.image for f in frames], self.camera, self.radius, method=self.method,
                                 roi=frames[0].window)
         return [r.position if isinstance(r, BallMeasurement) and r.ok else None for r in results]
@@ -128,7 +130,10 @@ def _measure_still(measure: Measure, frames: Sequence[Frame],
     """
     many = getattr(measure, "many", None)
     if many is not None:
-        return list(many(frames))
+        out = list(many(frames))
+        if len(out) != len(frames):
+            raise ValueError(f"measure.many returned {len(out)} results for {len(frames)} frames")
+        return out
     out: list[np.ndarray | None] = []
     for frame in frames:
         try:

@@ -93,10 +93,18 @@ def measure_many(
 ) -> AveragedMeasurement:
     """Measure each image (all from one window, of a still ball) and average.
 
-    Frames whose measurement raises are rejected. The frames are measured
-    together (:func:`controller.vision.still.measure_still`); images of a
-    ball that moves by more than about 2 px between frames need
+    Frames whose measurement raises or is flagged are rejected. The frames
+    are measured together (:func:`controller.vision.still.measure_still`);
+    images of a ball that moves by more than about 2 px between frames need
     :func:`measure_ball` per frame and :func:`average_measurements` instead.
+
+    Raises
+    ------
+    InvalidImageError
+        An image of the wrong type, dtype or shape (for the whole call).
+    BallNotVisibleError, MultipleBlobsError, BallTouchesBorderError
+        When the images' mean shows no single ball fully in view, or no frame
+        gives a usable measurement.
     """
     results = measure_still(list(images) if not isinstance(images, np.ndarray) else images,
                             camera, radius, method=method, roi=roi)

@@ -101,7 +101,7 @@ def ellipse_of(conic: np.ndarray) -> Ellipse:
     f0 = f + d * x0 + e * y0  # the quadratic form's value at the centre
     half_tr, diff = (a + c) / 2, math.hypot((a - c) / 2, b)
     lam_small, lam_big = half_tr - diff, half_tr + diff
-    if not (-f0 / lam_small > 0 and -f0 / lam_big > 0):
+    if lam_small == 0 or not (-f0 / lam_small > 0 and -f0 / lam_big > 0):
         raise BallOccludedError("the fitted conic is an imaginary ellipse")
     # The major axis is along the eigenvector of the smaller eigenvalue.
     angle = 0.5 * math.atan2(2 * b, a - c) + math.pi / 2 if diff > 0 else 0.0

@@ -27,8 +27,15 @@ def direct_fits(x: np.ndarray, y: np.ndarray, w: np.ndarray) -> tuple[np.ndarray
     """Direct least-squares ellipse of each row's points ``(x, y)`` with 0/1 weights ``w`` (N, R; px).
 
     Returns the conics (N, 3, 3; pixels, unit Frobenius norm, negative
-    inside) and which rows gave a real ellipse (N,; bool). Rows need >= 5 points.
+    inside) and which rows gave a real ellipse (N,; bool). Rows need >= 5
+    finite points; a row with a non-finite weighted point gets ``ok = False``
+    and leaves the others alone.
     """
+    finite = np.isfinite(x) & np.isfinite(y)
+    bad = ((w != 0) & ~finite).any(axis=1)
+    if bad.any() or not finite.all():
+        w = np.where(bad[:, None], 0.0, w)
+        x, y = np.where(finite, x, 0.0), np.where(finite, y, 0.0)
     n_w = np.maximum(w.sum(axis=1), 1.0)
     mx, my = (w * x).sum(axis=1) / n_w, (w * y).sum(axis=1) / n_w
     dx, dy = x - mx[:, None], y - my[:, None]
@@ -41,7 +48,7 @@ def direct_fits(x: np.ndarray, y: np.ndarray, w: np.ndarray) -> tuple[np.ndarray
     s1 = d1w.transpose(0, 2, 1) @ d1
     s2 = d1w.transpose(0, 2, 1) @ d2
     s3 = d2w.transpose(0, 2, 1) @ d2
-    ok = np.abs(np.linalg.det(s3)) > 1e-300
+    ok = (np.abs(np.linalg.det(s3)) > 1e-300) & ~bad
     s3[~ok] = np.eye(3)
     t = -np.linalg.solve(s3, s2.transpose(0, 2, 1))  # linear coefficients = t @ quadratic ones
     reduced = _C1_INV @ (s1 + s2 @ t)
@@ -86,12 +93,18 @@ def robust_fits(x: np.ndarray, y: np.ndarray, valid: np.ndarray,
     valid points, in order) or the :class:`BallOccludedError` the
     single-set fit would raise.
     """
+    finite = np.isfinite(x) & np.isfinite(y)
+    broken = (valid & ~finite).any(axis=1)  # as the one-set fit: no ellipse through such a set
+    if broken.any():
+        x, y = np.where(finite, x, 0.0), np.where(finite, y, 0.0)
     n_pts = valid.sum(axis=1)
-    errors: dict[int, BallOccludedError] = {}
+    errors: dict[int, BallOccludedError] = {
+        int(j): BallOccludedError("non-finite edge points: no ellipse through them")
+        for j in np.flatnonzero(broken)}
     for j in np.flatnonzero(n_pts < MIN_INLIERS):
         errors[int(j)] = BallOccludedError(
             f"only {n_pts[j]} edge points found (needs >= {MIN_INLIERS}): the ball's edge is not visible")
-    alive = n_pts >= MIN_INLIERS
+    alive = (n_pts >= MIN_INLIERS) & ~broken
     inliers = valid & alive[:, None]
     conic, ok = direct_fits(x, y, inliers.astype(float))
     ar = np.abs(_sampson(conic, x, y))

@@ -214,6 +214,32 @@ class Blob(NamedTuple):
     area: float
 
 
+def _core_slices(cx: float, cy: float, d_major: float, d_minor: float) -> tuple[slice, slice]:
+    """(rows, columns) of the blob's core: +-1/5 of the diameters about the centre (patch px)."""
+    return (slice(int(cy - d_minor / 5), int(cy + d_minor / 5) + 1),
+            slice(int(cx - d_major / 5), int(cx + d_major / 5) + 1))
+
+
+def frame_levels(patches: np.ndarray, blob: Blob) -> tuple[np.ndarray, np.ndarray]:
+    """Each patch's own background and foreground levels, measured as :func:`find_blob` does.
+
+    ``patches`` (N, h, w) are the blob's patch in N frames; returns the
+    median of each one's outer frame of pixels and of its blob core (N,),
+    grey levels (the upper middle element, as :func:`_median` takes it).
+    Where the core is empty, the blob's own foreground.
+    """
+    n, h, w = patches.shape
+    ring = patches.reshape(n, h * w)[:, _frame_index(h, w)]
+    k = ring.shape[1] // 2
+    bg = np.partition(ring, k, axis=1)[:, k].astype(float)
+    core = patches[(slice(None), *_core_slices(blob.cx, blob.cy, 2 * blob.semi_major, 2 * blob.semi_minor))]
+    core = core.reshape(n, -1)
+    if not core.shape[1]:
+        return bg, np.full(n, blob.foreground)
+    k = core.shape[1] // 2
+    return bg, np.partition(core, k, axis=1)[:, k].astype(float)
+
+
 def find_blob(grey: np.ndarray, offset: tuple[int, int] = (0, 0)) -> Blob:
     """The single ball's blob in ``grey`` (validated, see :func:`as_grey`) and its first ellipse.
 
@@ -269,7 +295,7 @@ def find_blob(grey: np.ndarray, offset: tuple[int, int] = (0, 0)) -> Blob:
     d1, d2 = 4 * math.sqrt(half_tr + diff), 4 * math.sqrt(max(half_tr - diff, 1e-12))  # diameters
     phi = 0.5 * math.atan2(2 * cxy, cxx - cyy)  # direction of the major axis
     # Foreground: the blob core (inner 40 % of the ellipse), robust to a specular spot.
-    core = patch[int(ecy - d2 / 5) : int(ecy + d2 / 5) + 1, int(ecx - d1 / 5) : int(ecx + d1 / 5) + 1]
+    core = patch[_core_slices(ecx, ecy, d1, d2)]
     fg = _median(core.ravel()) if core.size else bg + polarity * excursion
     return Blob(x0=x0, y0=y0, x1=x1, y1=y1, polarity=polarity, background=bg, foreground=fg,
                 noise_sigma=sigma, cx=ecx, cy=ecy, semi_major=d1 / 2, semi_minor=d2 / 2, angle=phi,

@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from controller.vision.detect import Blob, find_blob
+from controller.vision.detect import Blob, find_blob, frame_levels
 from controller.vision.errors import InvalidImageError
 from controller.vision.rowstats import upper_medians
 
@@ -251,24 +251,31 @@ def _sample(patch: np.ndarray, rays: _Rays, out: np.ndarray | None = None) -> np
                      borderMode=cv2.BORDER_REPLICATE)
 
 
-def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int],
-           blur_variance: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int], blur_variance: float | None,
+           levels: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Edge points of each frame's profiles ``prof`` (float64, shape (N, R, S)).
+
+    ``levels``: each frame's (background, foreground) grey levels, (N,) each;
+    None takes the blob's.
 
     Returns the points (m, 2; distorted full-sensor px), the flat index
     ``frame * R + ray`` of each (ascending) and each frame's blur variance
     (N,; px^2, NaN where no ray is usable).
     """
     blob = rays.blob
-    polarity, bg = blob.polarity, blob.background
+    polarity = blob.polarity
     n_frames, n_rays, n = prof.shape
+    if levels is None:
+        bg, fg = blob.background, blob.foreground
+    else:  # each frame's own levels, for each of its rays
+        bg, fg = np.repeat(levels[0], n_rays), np.repeat(levels[1], n_rays)
     # All rays of all frames as rows of one (N R, S) array: contiguous 2-D
     # operations, the per-frame shape (N, R) only where neighbours matter.
     flat = prof.reshape(n_frames * n_rays, n)
     # Levels with the ball's polarity (+: ball brighter), (N R,) each; the
     # normalised profile (prof - outside) / (inside - outside) does not depend on it.
     inside, outside = _SIGNED_LEVELS[polarity] @ flat.T
-    contrast = polarity * (blob.foreground - bg)
+    contrast = polarity * (fg - bg)
     span = inside - outside
     # Drop rays whose levels are off (specular spot, occluder, neighbour):
     # inside levels against their 8 neighbours' (around the circle) so that smooth shading passes.
@@ -406,13 +413,16 @@ def scan_edges_still(
 ) -> StillEdgeScan:
     """Sub-pixel edge points of a still ball in each image of a stack.
 
-    The blob, its levels and the rays come from the stack's mean image
-    (rounded to grey levels), so every frame is sampled along the same rays;
-    each frame's edges are then found on its own profiles exactly as
-    :func:`scan_edges` finds them (same crossing, ink and curvature steps, the
-    frame's own blur estimate and ray rejection). A frame where the ball has
-    moved more than about 2 px from the mean image's position loses its rays
-    (no crossing inside the integration window): it gets few or no points.
+    The blob and the rays come from the stack's mean image (rounded to grey
+    levels), so every frame is sampled along the same rays; each frame's
+    edges are then found on its own profiles exactly as :func:`scan_edges`
+    finds them (same crossing, ink and curvature steps; the frame's own
+    background and foreground levels, blur estimate and ray rejection). Where
+    a frame's ball sits more than about 2 px from the mean image's, the rays
+    facing that way find no crossing inside their integration window and are
+    dropped (measured: 2-2.25 px loses 19-37 of ~160 rays, so the frame's
+    measurement is flagged; from 2.5 px on it is rejected). A second blob in
+    one frame only is not looked for (the mean image decides).
 
     Parameters
     ----------
@@ -433,10 +443,14 @@ def scan_edges_still(
     mean = np.rint(greys.mean(axis=0, dtype=np.float32)).astype(np.uint8)
     blob = find_blob(mean, offset)
     rays = _rays(blob, n_rays)
+    patches = greys[:, blob.y0 : blob.y1, blob.x0 : blob.x1]
     samples = np.empty((len(greys), rays.n, len(_STEPS)), np.uint8)
-    for grey, out in zip(greys, samples, strict=True):
-        _sample(grey[blob.y0 : blob.y1, blob.x0 : blob.x1], rays, out)
-    pts, rows, blur = _edges(samples.astype(np.float64), rays, offset, blur_variance)
+    for patch, out in zip(patches, samples, strict=True):
+        _sample(patch, rays, out)
+    # Each frame is judged against its own levels: a frame brighter or darker
+    # than the others (flicker, a saturated frame) must not move the others' yardstick.
+    pts, rows, blur = _edges(samples.astype(np.float64), rays, offset, blur_variance,
+                             frame_levels(patches, blob))
     frame = rows // rays.n
     return StillEdgeScan(points=pts, frame=frame, ray=rows - frame * rays.n, n_rays=rays.n,
                          blur_variance=blur, blob=blob)

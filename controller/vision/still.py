@@ -6,7 +6,16 @@ the stack's mean image) and runs the edge arithmetic and the undistortion of
 all frames at once (:func:`controller.vision.edges.scan_edges_still`), and
 fits all frames' ellipses together (:mod:`controller.vision.conic_batch`);
 only the back-projection and the checks remain per frame. A frame costs
-about a fifth of a separate measurement.
+a quarter to a third of a separate measurement (0.14-0.30 ms against
+0.58-0.72 ms for a 96 px window, 0.8-0.3 m: ``benchmarks/vision_speed.py``).
+
+Each frame is judged against its own background and foreground levels, so
+a frame brighter or darker than the others (flicker, a saturated or dropped
+frame) is measured or rejected on its own. Two things are decided once, on
+the mean image, not per frame: where the blob is (a frame whose ball sits
+more than ~2 px away loses the rays facing that way: flagged, or rejected
+from ~2.5 px on), and that it is the only blob (a second blob in one frame
+alone is not looked for).
 """
 
 from __future__ import annotations
@@ -38,6 +47,10 @@ def measure_still(
     roi: Window | None = None,
 ) -> list[BallMeasurement | VisionError]:
     """Measure each of ``images``, frames of one window showing a still ball.
+
+    Each frame gets what :func:`controller.vision.measure_ball` would give it
+    (its own edge points, levels, fit, checks and flags), within the limits
+    the module docstring states: the blob is found once, on the mean image.
 
     Parameters
     ----------

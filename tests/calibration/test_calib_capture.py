@@ -119,3 +119,11 @@ def test_a_window_without_a_measurable_ball_skips_the_pose_with_the_reason():
                    measure=_StillMeasure(robot, np.random.default_rng(4), fail=True))
     assert data.n_poses == 0 and len(data.skipped) == 2
     assert "not measurable in the" in data.skipped[0].reason and "uniform image" in data.skipped[0].reason
+
+
+def test_a_many_that_loses_frames_is_a_bug_not_a_rejection():
+    robot = FakeRobot(DeltaParams.table1())
+    measure = _StillMeasure(robot, np.random.default_rng(5))
+    measure.many = lambda frames: [None] * (len(frames) - 1)
+    with pytest.raises(ValueError, match="returned 4 results for 5 frames"):
+        capture(robot, pose_set(60, 2).q[:1], CaptureSettings(n_images=6), measure=measure)

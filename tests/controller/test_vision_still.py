@@ -40,7 +40,8 @@ def test_identical_frames_give_the_single_frame_measurement(method):
     # every edge point are the single-frame scan's, bit for bit. The ellipse
     # fits are the same least-squares problem, solved in float64 here and by
     # cv2.fitEllipseDirect (float32 output: ~1e-7 relative) one by one, so the
-    # positions agree to 2e-8 m (measured: 8e-9 m at 0.45 m).
+    # positions agree to 2e-8 m at this depth (measured: 8e-9 m at 0.45 m;
+    # the float32 error grows with depth, to ~1e-6 m at 2.6 m).
     (img,), win = _frames(1, 0)
     one = measure_ball(img, CAM, BALL_RADIUS, method=method, roi=win)
     for r in measure_still([img] * 3, CAM, BALL_RADIUS, method=method, roi=win):

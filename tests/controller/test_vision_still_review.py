@@ -182,3 +182,50 @@ def test_vision_measure_many_gives_none_for_rejected_and_flagged_frames():
         np.testing.assert_allclose(out[j], vm(_frames([imgs[j]], win)[0])[0], rtol=0, atol=2e-5)
     with pytest.raises(BallNotVisibleError, match="no ball"):
         vm.many(_frames([np.full_like(imgs[0], 60)] * 3, win))
+
+
+# Frames that differ from the others, and non-finite points in the batched fit.
+
+def _setup(n, seed):
+    u, v = CAM.project(C)
+    win = Window.around(CAM, u, v, 72)
+    cov = ball_coverage(CAM, C, window=win)
+    return cov, win, np.random.default_rng(seed)
+
+
+@pytest.mark.parametrize(("n_bad", "fill"), [(2, 255), (6, 0)])
+def test_saturated_or_black_frames_do_not_poison_the_good_frames(n_bad, fill):
+    # 2 all-white (or 6 all-black) frames of 20 move the mean image's
+    # background by more than LEVEL_OUTLIER_FRACTION * contrast: judged against
+    # the mean's levels, every good frame would lose all its rays. Each frame
+    # is judged against its own levels instead, as measure_ball judges it.
+    cov, win, rng = _setup(20, 0)
+    imgs = [image_from_coverage(cov, rng=rng, noise_sigma=3.0) for _ in range(20)]
+    for j in range(n_bad):
+        imgs[j] = np.full_like(imgs[0], fill)
+    assert all(measure_ball(im, CAM, BALL_RADIUS, roi=win).ok for im in imgs[n_bad:])
+    out = measure_still(imgs, CAM, BALL_RADIUS, roi=win)
+    assert all(isinstance(r, BallMeasurement) and r.ok for r in out[n_bad:])
+
+
+def test_frame_to_frame_brightness_flicker_keeps_the_frames():
+    # Alternate frames +-25 grey levels (exposure/lighting flicker): each frame is fine alone.
+    cov, win, rng = _setup(20, 1)
+    imgs = [image_from_coverage(cov, rng=rng, noise_sigma=3.0, background=60 + o, ball=200 + o)
+            for o in [25, -25] * 10]
+    assert all(measure_ball(im, CAM, BALL_RADIUS, roi=win).ok for im in imgs)
+    out = measure_still(imgs, CAM, BALL_RADIUS, roi=win)
+    assert all(isinstance(r, BallMeasurement) and r.ok for r in out)
+
+
+def test_a_non_finite_point_fails_its_row_not_the_batch():
+    t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+    x = np.array([300 + 20 * np.cos(t)] * 2)
+    y = np.array([200 + 20 * np.sin(t)] * 2)
+    x[1, 0] = np.nan
+    _, ok = direct_fits(x, y, np.ones_like(x))
+    assert ok.tolist() == [True, False]
+    fits = robust_fits(x, y, np.ones(x.shape, bool))
+    assert not isinstance(fits[0], Exception)
+    # As the one-set fit (cv2 refuses NaN): that row's set has no ellipse.
+    assert isinstance(fits[1], BallOccludedError) and "non-finite" in str(fits[1])
