@@ -6,8 +6,8 @@ the stack's mean image) and runs the edge arithmetic and the undistortion of
 all frames at once (:func:`controller.vision.edges.scan_edges_still`), and
 fits all frames' ellipses together (:mod:`controller.vision.conic_batch`);
 only the back-projection and the checks remain per frame. A frame costs
-a quarter to a third of a separate measurement (0.14-0.30 ms against
-0.58-0.72 ms for a 96 px window, 0.8-0.3 m: ``benchmarks/vision_speed.py``).
+a quarter to a half of a separate measurement (0.15-0.32 ms against
+0.58-0.73 ms for a 96 px window, 0.8-0.3 m: ``benchmarks/vision_speed.py``).
 
 Each frame is judged against its own background and foreground levels, so
 a frame brighter or darker than the others (flicker, a saturated or dropped
