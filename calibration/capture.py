@@ -231,10 +231,10 @@ class _Session:
             return None, f"the ball is not measurable in the {window.width}x{window.height} window: {exc}"
         positions = [pos, *(p for p in measured if p is not None)]
         rejected = len(measured) + 1 - len(positions)
+        from controller.vision import robust_inliers
+
         P = np.array(positions)
-        med = np.median(P, axis=0)
-        mad = 1.4826 * np.median(np.abs(P - med), axis=0)
-        keep = np.all(np.abs(P - med) <= self.s.outlier_sigmas * np.maximum(mad, 1e-7), axis=1)
+        keep = robust_inliers(P, self.s.outlier_sigmas, floor=1e-7)
         P = P[keep]
         rejected += int((~keep).sum())
         if len(P) < self.s.min_valid_fraction * n:

@@ -16,7 +16,7 @@ spinning helper threads also steal the other worker's core.
 
 import cv2
 
-from controller.vision.average import AveragedMeasurement, average_measurements, measure_many
+from controller.vision.average import AveragedMeasurement, average_measurements, measure_many, robust_inliers
 from controller.vision.errors import (
     BallNotVisibleError,
     BallOccludedError,
@@ -46,5 +46,6 @@ __all__ = [
     "measure_ball",
     "measure_many",
     "measure_still",
+    "robust_inliers",
     "undistort_points",
 ]

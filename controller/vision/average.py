@@ -48,6 +48,17 @@ class AveragedMeasurement:
     n_rejected: int
 
 
+def robust_inliers(positions: np.ndarray, sigmas: float, floor: float) -> np.ndarray:
+    """Which rows of ``positions`` (n, 3; m) lie within ``sigmas`` robust sigmas of the median on every axis.
+
+    The robust sigma is 1.4826 times the median absolute deviation per axis,
+    but at least ``floor`` (m), so that identical measurements all pass.
+    """
+    med = np.median(positions, axis=0)
+    mad = 1.4826 * np.median(np.abs(positions - med), axis=0)
+    return np.all(np.abs(positions - med) <= sigmas * np.maximum(mad, floor), axis=1)
+
+
 def average_measurements(
     measurements: Sequence[BallMeasurement | np.ndarray | None], *, accept_flagged: bool = False
 ) -> AveragedMeasurement:
@@ -72,10 +83,8 @@ def average_measurements(
     if not positions:
         raise BallNotVisibleError(f"none of {len(measurements)} frames gave a usable ball measurement")
     p = np.array(positions)
-    med = np.median(p, axis=0)
-    mad = 1.4826 * np.median(np.abs(p - med), axis=0)
     # A floor (1 um) so identical noiseless measurements are not all "outliers".
-    keep = np.all(np.abs(p - med) <= OUTLIER_SIGMAS * np.maximum(mad, 1e-6), axis=1)
+    keep = robust_inliers(p, OUTLIER_SIGMAS, floor=1e-6)
     p = p[keep]
     rejected += int((~keep).sum())
     n = len(p)
