@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from calibration.errors import CalibrationDataError
-from delta.jsonio import read_json
+from delta.jsonio import load_json_file
 
 FORMAT = "robotenis-calibration-data"
 VERSION = 1
@@ -202,12 +202,7 @@ class CalibrationData:
             If the file cannot be read, is not JSON, is not this format, or
             holds inconsistent or non-finite values.
         """
-        path = Path(path)
-        d = read_json(path, CalibrationDataError, "calibration data")
-        try:
-            return cls.from_dict(d)
-        except CalibrationDataError as exc:
-            raise CalibrationDataError(f"calibration data {str(path)!r}: {exc}") from exc
+        return load_json_file(path, cls.from_dict, CalibrationDataError, "calibration data")
 
 
 def finite_or_none(x: float) -> float | None:

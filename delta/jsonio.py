@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 def _reject_constant(name: str) -> float:
@@ -25,3 +29,14 @@ def read_json(path: str | Path, error: type[Exception], what: str) -> object:
         return json.loads(text, parse_constant=_reject_constant)
     except ValueError as exc:  # JSONDecodeError is a ValueError
         raise error(f"{what} {str(path)!r} is not valid JSON: {exc}") from exc
+
+
+def load_json_file(path: str | Path, from_dict: Callable[[object], T], error: type[Exception],
+                   what: str) -> T:
+    """:func:`read_json`, then ``from_dict`` of its content; ``error`` from either names the file."""
+    path = Path(path)
+    data = read_json(path, error, what)
+    try:
+        return from_dict(data)
+    except error as exc:
+        raise error(f"{what} {str(path)!r}: {exc}") from exc

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from delta.errors import InvalidParamsError
-from delta.jsonio import read_json
+from delta.jsonio import load_json_file
 
 FIELDS = ("a", "b", "h", "theta0", "H", "phi")
 LENGTH_FIELDS = ("a", "b", "h", "H")
@@ -147,12 +147,7 @@ class DeltaParams:
     @classmethod
     def from_json(cls, path: str | Path) -> DeltaParams:
         """Load a parameter file (JSON, SI units; see DESIGN.md)."""
-        path = Path(path)
-        data = read_json(path, InvalidParamsError, "parameter file")
-        try:
-            return cls.from_dict(data)
-        except InvalidParamsError as exc:
-            raise InvalidParamsError(f"parameter file {str(path)!r}: {exc}") from exc
+        return load_json_file(path, cls.from_dict, InvalidParamsError, "parameter file")
 
     def to_json(self, path: str | Path) -> None:
         """Write the parameter file (JSON, SI units)."""
