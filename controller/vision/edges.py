@@ -381,7 +381,8 @@ def scan_edges(
         Variance (px^2) of the image blur plus bilinear sampling, for the
         curvature correction of the edge; None measures it from the edge
         profiles themselves (their second moment), so the correction fits
-        whatever optics or renderer made the image.
+        whatever optics or renderer made the image
+        (:data:`EDGE_BLUR_VARIANCE` is an ideal area-sampling sensor's).
 
     Raises
     ------

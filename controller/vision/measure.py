@@ -187,7 +187,8 @@ def measure_ball(
     grey = as_grey(image, camera, roi)
     offset = (roi.u0, roi.v0) if roi is not None else (0, 0)
     scan = scan_edges(grey, offset)
-    return measure_edge_points(undistort_points(scan.points, camera), scan.n_rays, camera, radius, method)
+    ideal = undistort_points(scan.points, camera)
+    return measure_fit(robust_fit(ideal), ideal, scan.n_rays, camera, radius, method)
 
 
 def check_radius(radius) -> float:
@@ -201,21 +202,15 @@ def check_radius(radius) -> float:
     return r_m
 
 
-def measure_edge_points(ideal: np.ndarray, n_rays: int, camera: Camera, radius: float,
-                        method: str = "exact") -> BallMeasurement:
-    """The ball's measurement from its undistorted edge points (n, 2; ideal full-sensor px).
-
-    ``n_rays`` is the number of rays the edge scan cast (the points it found
-    count against it). Fits the ellipse, back-projects it and checks the
-    result as :func:`measure_ball` does; raises the same
-    :class:`BallOccludedError`.
-    """
-    return measure_fit(robust_fit(ideal), ideal, n_rays, camera, radius, method)
-
-
 def measure_fit(fit: ConicFit, ideal: np.ndarray, n_rays: int, camera: Camera, radius: float,
                 method: str = "exact") -> BallMeasurement:
-    """:func:`measure_edge_points` after the ellipse fit ``fit`` of the points ``ideal`` (n, 2)."""
+    """The ball's measurement from the ellipse ``fit`` of its undistorted edge points ``ideal``.
+
+    ``ideal`` (n, 2) are ideal full-sensor px, ``n_rays`` the rays the edge
+    scan cast (the points it found count against it). Back-projects the
+    ellipse and checks the result; raises :class:`BallOccludedError` when it
+    is not one sphere's silhouette.
+    """
     n_used = int(np.count_nonzero(fit.inliers))
     n_rejected = n_rays - n_used
     if n_rejected > MAX_OUTLIER_FRACTION * n_rays:
