@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
@@ -40,3 +41,15 @@ def load_json_file(path: str | Path, from_dict: Callable[[object], T], error: ty
         return from_dict(data)
     except error as exc:
         raise error(f"{what} {str(path)!r}: {exc}") from exc
+
+
+def write_json(path: str | Path, data: object) -> None:
+    """Write ``data`` as indented JSON, atomically (a temporary file renamed into place).
+
+    NaN and infinities are refused (``ValueError``): every number a result
+    file holds must be one that :func:`read_json` reads back.
+    """
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    os.replace(tmp, path)

@@ -145,6 +145,13 @@ class DeltaParams:
         return cls(**{k: data[k] for k in FIELDS})
 
     @classmethod
+    def load(cls, spec: str | Path) -> DeltaParams:
+        """A built-in set by name (see :meth:`builtin`) or a parameter file's path."""
+        if str(spec) in ("nominal", "table1", "as-built"):
+            return cls.builtin(str(spec))
+        return cls.from_json(spec)
+
+    @classmethod
     def from_json(cls, path: str | Path) -> DeltaParams:
         """Load a parameter file (JSON, SI units; see DESIGN.md)."""
         return load_json_file(path, cls.from_dict, InvalidParamsError, "parameter file")

@@ -20,12 +20,14 @@ from __future__ import annotations
 import argparse
 from collections.abc import Mapping
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
 from delta.camera import BALL_RADIUS, Camera, CameraMount
+from delta.errors import RobotenisError
 from delta.kinematics import elbows, radial
 from delta.params import DeltaParams
 from evaluation.experiment import TrialResult
@@ -45,6 +47,31 @@ def add_viewer_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--spawn", action="store_true",
                        help="spawn a Rerun viewer and stream to it (needs a display)")
     group.add_argument("--no-recording", action="store_true", help="do not record anything")
+
+
+class RecordingOptionsError(RobotenisError):
+    """Recording options that cannot work (a malformed viewer URL)."""
+
+
+#: URL schemes Rerun's gRPC sink accepts (e.g. ``rerun+http://127.0.0.1:9876/proxy``).
+VIEWER_URL_SCHEMES = ("rerun", "rerun+http", "rerun+https")
+
+
+def check_viewer_options(args: argparse.Namespace) -> None:
+    """Refuse a viewer URL Rerun would reject — before the work whose results it would stream.
+
+    Raises
+    ------
+    RecordingOptionsError
+        ``--url`` without a ``rerun+http://HOST:PORT/proxy``-style scheme and host.
+    """
+    url = getattr(args, "url", None)
+    if url is None:
+        return
+    parts = urlsplit(url)
+    if parts.scheme not in VIEWER_URL_SCHEMES or not parts.hostname:
+        raise RecordingOptionsError(f"--url {url!r} is not a Rerun viewer URL; give e.g. "
+                                    "rerun+http://127.0.0.1:9876/proxy")
 
 
 def open_recording(args: argparse.Namespace, path: Path, recording_id: str) -> rr.RecordingStream | None:

@@ -19,23 +19,32 @@ like results.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shutil
 import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
+from tqdm import tqdm
+
+from controller.tracker import TrackerSettings
 from delta.camera import Camera
 from delta.errors import RobotenisError
-from delta.params import DeltaParams
-from evaluation.commands.common import load_params, write_json
+from delta.jsonio import write_json
+from delta.params import FIELDS, DeltaParams
+from evaluation.calibrate import MAX_IMAGES, MAX_POSES, MAX_WORKERS, CalibrateConfig, calibrate
 from evaluation.experiment import TrialResult, resolve_trajectory, run_trial
+from evaluation.figures import plot_errors, plot_tip
 from evaluation.parallel import process_pool
+from evaluation.recording import check_viewer_options, log_trials, open_recording
 from evaluation.table2 import LABELS, TipCell, table2_json, table2_markdown
 from evaluation.tip import tip_sums
+from sim.trajectories import check_trackable
+from sim.world import WorldConfig
 
 
 class ReproduceError(RobotenisError):
@@ -46,17 +55,26 @@ class ReproduceError(RobotenisError):
 STANDARD_TRAJECTORIES = ("line", "circle", "figure-eight", "smooth-random")
 
 
+#: Longest tracking trial (s): an hour of 120 Hz frames is ~1.5 GB of time series.
+MAX_DURATION = 3600.0
+
+
 @dataclass(frozen=True)
 class ReproduceConfig:
     """Everything a run depends on; the defaults reproduce the paper's settings.
 
-    ``poses`` / ``images``: calibration poses and images averaged per pose (paper:
-    300 x 500). ``duration``: simulated seconds per tracking trial.
-    ``error_scale``: build the as-built robot with its departure from nominal
-    multiplied by this factor (see :func:`scale_errors`; 1 = the robot file as
-    given). ``seed`` seeds the calibration and, offset per trajectory, the trials.
+    ``robot`` is the as-built robot (``robot_label`` names it in the results:
+    a built-in set or the file it came from). ``poses`` / ``images``:
+    calibration poses and images averaged per pose (paper: 300 x 500).
+    ``duration``: simulated seconds per tracking trial. ``error_scale``: build
+    the as-built robot with its departure from nominal multiplied by this
+    factor (see :func:`scale_errors`; 1 = ``robot`` as given). ``seed`` seeds
+    the calibration and, offset per trajectory, the trials. ``workers``:
+    processes (0: one per core).
     """
 
+    robot: DeltaParams = field(default_factory=DeltaParams.table1, compare=False)
+    robot_label: str = "table1"
     trajectories: tuple[str, ...] = STANDARD_TRAJECTORIES
     poses: int = 300
     images: int = 500
@@ -74,18 +92,35 @@ class ReproduceConfig:
         return replace(base, **overrides)
 
     def __post_init__(self) -> None:
-        if self.poses < 10:
-            raise ReproduceError(f"--poses {self.poses} is too few: the calibration needs at least 10")
-        if self.images < 1:
-            raise ReproduceError(f"--images must be >= 1, got {self.images}")
-        if not self.duration > 2.0:
-            raise ReproduceError(f"--duration must exceed the 2 s settling time, got {self.duration}")
-        if not 0 < self.error_scale <= 20:
+        if not 10 <= self.poses <= MAX_POSES:
+            raise ReproduceError(f"--poses must lie in [10, {MAX_POSES}] (the calibration needs at "
+                                 f"least 10), got {self.poses}")
+        if not 1 <= self.images <= MAX_IMAGES:
+            raise ReproduceError(f"--images must lie in [1, {MAX_IMAGES}], got {self.images}")
+        if not (math.isfinite(self.duration) and 2.0 < self.duration <= MAX_DURATION):
+            raise ReproduceError(f"--duration must exceed the 2 s settling time and be at most "
+                                 f"{MAX_DURATION:g} s, got {self.duration}")
+        if not (math.isfinite(self.error_scale) and 0 < self.error_scale <= 20):
             raise ReproduceError(f"--error-scale must lie in (0, 20], got {self.error_scale}")
+        if not 0 <= self.workers <= MAX_WORKERS:
+            raise ReproduceError(f"--workers must lie in [0, {MAX_WORKERS}] (0: one per core), "
+                                 f"got {self.workers}")
+        if self.seed < 0:
+            raise ReproduceError(f"--seed must be a non-negative integer, got {self.seed}")
         if not self.trajectories:
             raise ReproduceError("at least one trajectory is needed")
         if len(set(self.trajectories)) != len(self.trajectories):
             raise ReproduceError(f"trajectories repeat: {list(self.trajectories)}")
+        if self.showcase is not None and self.showcase not in self.trajectories:
+            raise ReproduceError(f"showcase {self.showcase!r} is not one of the trajectories "
+                                 f"{list(self.trajectories)}")
+
+    def settings_dict(self) -> dict:
+        """The settings as recorded in ``table2.json`` (the robot by its label)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("robot", "robot_label")}
+        out["trajectories"] = list(self.trajectories)
+        out["robot"] = self.robot_label
+        return out
 
 
 @dataclass(frozen=True)
@@ -182,32 +217,33 @@ def scale_errors(nominal: DeltaParams, robot: DeltaParams, scale: float) -> Delt
     directions: the knob for studying how the size of the kinematic errors
     drives the TIP penalty of uncalibrated parameters.
     """
-    from delta.params import FIELDS
-
     return nominal.replace(**{f: getattr(nominal, f) + scale * (getattr(robot, f) - getattr(nominal, f))
                               for f in FIELDS})
 
 
-def reproduce(config: ReproduceConfig, *, robot_spec: str, out: Path,
-              viewer: argparse.Namespace | None = None, progress: bool = True) -> dict:
-    """Run the whole reproduction; returns the Table 2 JSON (also written to ``out``)."""
+def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace | None = None,
+              progress: bool = True) -> dict:
+    """Run the whole reproduction; returns the Table 2 JSON (also written to ``out``).
+
+    Everything is checked before the first expensive step: the configuration
+    (on construction), the trajectories (names, CSV files, reach), the output
+    directory and the recording sink.
+    """
     t0 = time.perf_counter()
     nominal = DeltaParams.nominal()
-    robot = scale_errors(nominal, load_params(robot_spec), config.error_scale)
-    # Fail fast on bad trajectories (unknown name, bad CSV, out of reach) before minutes of work.
-    from controller.tracker import TrackerSettings
-    from sim.trajectories import check_trackable
-    from sim.world import WorldConfig
-
+    robot = scale_errors(nominal, config.robot, config.error_scale)
+    cal_config = CalibrateConfig(robot=robot, nominal=nominal, poses=config.poses, images=config.images,
+                                 seed=config.seed, solver=config.solver,
+                                 workers=config.workers or CalibrateConfig.workers)
     offset = WorldConfig().true_mount.offset
     for k, name in enumerate(config.trajectories):
         check_trackable(robot, resolve_trajectory(name, seed=config.seed + k), offset,
                         standoff=TrackerSettings().distance)
+    check_viewer_options(viewer or argparse.Namespace())
     staging = Staging(Path(out))
     try:
-        robot_file = staging.path / "as_built.json"
-        robot.to_json(robot_file)
-        calibrated = _calibrate(config, str(robot_file), staging.path / "calibration", progress)
+        robot.to_json(staging.path / "as_built.json")
+        calibrated = _calibrate(cal_config, staging.path / "calibration", progress)
         _log(progress, f"calibration done ({elapsed(t0)})")
         sets = {"nominal": nominal, "calibrated": calibrated, "as_built": robot}
         showcase = config.showcase or config.trajectories[0]
@@ -220,7 +256,7 @@ def reproduce(config: ReproduceConfig, *, robot_spec: str, out: Path,
         _log(progress, f"tracking done ({elapsed(t0)})")
         cells = {name: {label: tip_cell(r) for label, r in row.items()} for name, row in results.items()}
         table = table2_json(cells, units=UNITS)
-        table["settings"] = {**asdict(config), "robot": robot_spec, "as_built": robot.as_dict()}
+        table["settings"] = {**config.settings_dict(), "as_built": robot.as_dict()}
         table["stable"] = {name: {label: bool(r.stable) for label, r in row.items()}
                            for name, row in results.items()}
         table["wall_time_s"] = time.perf_counter() - t0
@@ -239,29 +275,21 @@ def _log(progress: bool, message: str) -> None:
         print(f"reproduce: {message}", file=sys.stderr)
 
 
-def _calibrate(config: ReproduceConfig, robot_spec: str, out: Path, progress: bool) -> DeltaParams:
-    """Run ``robotenis calibrate`` on the simulator into ``out``; the calibrated parameter set."""
-    from evaluation.cli import build_parser
-
-    argv = ["calibrate", "--robot", robot_spec, "--poses", str(config.poses), "--images",
-            str(config.images), "--seed", str(config.seed), "--solver", config.solver,
-            "--out", str(out)]
-    if config.workers:
-        argv += ["--workers", str(config.workers)]
-    if not progress:
-        argv.append("--quiet")
-    args = build_parser().parse_args(argv)
-    args.func(args)
-    return DeltaParams.from_json(out / "calibrated.json")
+def _calibrate(config: CalibrateConfig, out: Path, progress: bool) -> DeltaParams:
+    """Calibrate on the simulator, write the calibration's files into ``out``; the calibrated set."""
+    bar = tqdm(total=config.poses, unit="pose", desc="capture", file=sys.stderr) if progress else None
+    try:
+        run = calibrate(config, progress=bar.update if bar else None)
+    finally:
+        if bar:
+            bar.close()
+    run.write(out)
+    return run.params
 
 
 def _track(jobs: Sequence[_TrialJob], workers: int, progress: bool) -> dict[str, dict[str, TrialResult]]:
     workers = workers or os.cpu_count() or 1
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(jobs), unit="trial", desc="tracking", file=sys.stderr)
+    bar = tqdm(total=len(jobs), unit="trial", desc="tracking", file=sys.stderr) if progress else None
     try:
         return run_trials(jobs, workers, on_done=(lambda *_: bar.update()) if bar else None)
     finally:
@@ -271,10 +299,6 @@ def _track(jobs: Sequence[_TrialJob], workers: int, progress: bool) -> dict[str,
 
 def _write_outputs(out: Path, table: dict, cells, results, robot: DeltaParams, showcase: str,
                    viewer: argparse.Namespace | None) -> None:
-    from evaluation.figures import plot_errors, plot_tip
-    from evaluation.recording import log_trials, open_recording
-    from sim.world import WorldConfig
-
     write_json(out / "table2.json", table)
     (out / "table2.md").write_text("# Table 2 — TIP, nominal vs calibrated vs as-built\n\n"
                                    + table2_markdown(cells) + "\n\n" + UNITS + "\n")

@@ -3,12 +3,41 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 from delta import DeltaParams
+from delta.errors import RobotenisError
+from delta.jsonio import write_json
+
+__all__ = ["load_params", "write_json"]  # re-exported for the commands
+
+
+class OutputDirError(RobotenisError):
+    """An output directory that cannot be written."""
+
+
+def ensure_output_dir(out: Path) -> Path:
+    """Create ``out`` if needed and prove it writable — before any expensive work.
+
+    Raises
+    ------
+    OutputDirError
+        ``out`` is a file, or cannot be created or written.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputDirError(f"output directory {str(out)!r} is a file; choose another --out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".probe-"):
+            pass
+    except OSError as exc:
+        raise OutputDirError(f"cannot write to output directory {str(out)!r}: {exc.strerror or exc}; "
+                             "choose another --out") from None
+    return out
 
 
 def add_robot_option(parser: argparse.ArgumentParser) -> None:
@@ -25,18 +54,8 @@ def add_seed_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
 
 
-def load_params(spec: str) -> DeltaParams:
-    """A built-in set name, or a path to a parameter file."""
-    if spec in ("nominal", "table1", "as-built"):
-        return DeltaParams.builtin(spec)
-    return DeltaParams.from_json(spec)
-
-
-def write_json(path: Path, data: object) -> None:
-    """Write JSON atomically (a temporary file renamed into place)."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
-    tmp.replace(path)
+#: A built-in set name or a parameter file's path -> DeltaParams.
+load_params = DeltaParams.load
 
 
 def finite_float(text: str) -> float:
@@ -68,6 +87,22 @@ def int_at_least(minimum: int, why: str = "") -> Callable[[str], int]:
 
 #: argparse type: an integer >= 1.
 positive_int = int_at_least(1)
+
+
+def int_in_range(lo: int, hi: int, why: str = "") -> Callable[[str], int]:
+    """argparse type factory: an integer in ``[lo, hi]`` (``why`` explains the bounds)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if not lo <= value <= hi:
+            reason = f" ({why})" if why else ""
+            raise argparse.ArgumentTypeError(f"must lie in [{lo}, {hi}]{reason}, got {value}")
+        return value
+
+    return parse
 
 
 def positive_float(text: str) -> float:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from evaluation.commands.common import add_robot_option, add_seed_option
+from evaluation.commands.common import add_robot_option, add_seed_option, load_params
 from evaluation.recording import add_viewer_options
 from evaluation.reproduce import STANDARD_TRAJECTORIES, ReproduceConfig, reproduce
 
@@ -49,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
                  if v is not None}
     if args.trajectories:
         overrides["trajectories"] = tuple(args.trajectories)
-    overrides.update(seed=args.seed, solver=args.solver, workers=args.workers)
+    overrides.update(seed=args.seed, solver=args.solver, workers=args.workers,
+                     robot=load_params(args.robot), robot_label=args.robot)
     config = ReproduceConfig.quick(**overrides) if args.quick else ReproduceConfig(**overrides)
-    reproduce(config, robot_spec=args.robot, out=args.out, viewer=args, progress=not args.quiet)
+    reproduce(config, args.out, viewer=args, progress=not args.quiet)
     return 0

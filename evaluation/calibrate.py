@@ -1,0 +1,245 @@
+"""The calibration workflow as one library call: :func:`calibrate` (``robotenis calibrate``).
+
+Without stored data: choose calibration poses (nominal workspace, 5–10 cm
+from a singularity, ball in view), capture them on simulated worlds of the
+as-built robot (:mod:`evaluation.calibrate_sim`), solve (:mod:`calibration.solver`),
+and score against the truth. With stored raw data: re-solve it (no simulator),
+scoring against a truth only when one is given.
+
+The result, a :class:`CalibrationRun`, holds everything in memory — the
+calibrated :class:`~delta.params.DeltaParams`, the report, the raw data — so
+other workflows (``reproduce``, studies) hand the parameters on directly;
+:meth:`CalibrationRun.write` puts the files on disk.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from calibration.capture import CaptureSettings
+from calibration.data import CalibrationData
+from calibration.observability import analyse, observability_text
+from calibration.poses import DEFAULT_BALL, select_poses
+from calibration.report import build_report, heldout_errors, report_markdown, write_outputs
+from calibration.solver import SOLVERS, WEIGHTS, CalibrationResult, solve
+from delta.camera import Camera, CameraMount
+from delta.errors import RobotenisError
+from delta.kinematics import fk, ik
+from delta.params import DeltaParams
+from delta.workspace import sample_workspace
+from evaluation.calibrate_sim import VISION_MODES, SimSetup, capture_in_sim
+
+#: Upper bounds of the capture's size: 300 x 500 is the paper's; the bounds
+#: leave room for studies and stop a typo from filling the memory (each pose
+#: keeps its images' windows while it is measured).
+MAX_POSES = 5000
+MAX_IMAGES = 5000
+MAX_HELDOUT = 100_000
+MAX_WORKERS = 64
+METHODS = ("exact", "paper", "naive")
+
+
+class CalibrateConfigError(RobotenisError):
+    """A calibration configuration that cannot run (counts, ranges, missing truth)."""
+
+
+@dataclass(frozen=True)
+class CalibrateConfig:
+    """Everything a calibration run depends on (SI units); defaults are the paper's.
+
+    Attributes
+    ----------
+    robot : DeltaParams or None
+        The as-built robot: simulated when capturing, the truth to score
+        against when re-solving stored data (``None``: no scoring).
+    nominal : DeltaParams
+        Start of the solver and the basis of pose planning.
+    poses, images : int
+        Calibration poses and images averaged per pose (paper: 300 x 500).
+    seed : int
+        Seeds pose selection, the simulator's noise and the held-out poses.
+    solver, weights, method, vision : str
+        See :data:`calibration.solver.SOLVERS`, :data:`~calibration.solver.WEIGHTS`,
+        :data:`METHODS` and :data:`~evaluation.calibrate_sim.VISION_MODES`.
+    ball : (3,) m
+        Where the ball hangs, robot frame.
+    distance_range : (2,) m
+        Keep poses this far from the nearest singularity (paper: 5–10 cm).
+    heldout : int
+        Held-out poses per group for the accuracy check.
+    workers : int
+        Capture processes.
+    exact_sim : bool
+        Step the physics and render every frame (no static-scene shortcuts).
+    """
+
+    robot: DeltaParams | None = field(default_factory=DeltaParams.table1)
+    nominal: DeltaParams = field(default_factory=DeltaParams.nominal)
+    poses: int = 300
+    images: int = 500
+    seed: int = 0
+    solver: str = "gn"
+    weights: str = "spread"
+    method: str = "exact"
+    vision: str = "image"
+    ball: tuple[float, float, float] = tuple(DEFAULT_BALL.tolist())
+    distance_range: tuple[float, float] = (0.05, 0.10)
+    heldout: int = 200
+    workers: int = 2
+    exact_sim: bool = False
+
+    def __post_init__(self) -> None:
+        _check_int("poses", self.poses, 10, MAX_POSES, "the calibration needs at least 10 poses")
+        _check_int("images", self.images, 1, MAX_IMAGES, "images averaged per pose")
+        _check_int("heldout", self.heldout, 1, MAX_HELDOUT, "held-out poses per group")
+        _check_int("workers", self.workers, 1, MAX_WORKERS, "capture processes")
+        _check_int("seed", self.seed, 0, 2**63 - 1, "a non-negative integer")
+        for name, value, choices in (("solver", self.solver, SOLVERS), ("weights", self.weights, WEIGHTS),
+                                     ("method", self.method, METHODS),
+                                     ("vision", self.vision, VISION_MODES)):
+            if value not in choices:
+                raise CalibrateConfigError(f"unknown {name} {value!r}; choose one of {list(choices)}")
+        if len(self.ball) != 3 or not all(math.isfinite(v) for v in self.ball):
+            raise CalibrateConfigError(f"ball must be 3 finite coordinates (m), got {self.ball!r}")
+        lo, hi = self.distance_range
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+            raise CalibrateConfigError(f"distance range must satisfy 0 <= LO < HI (m), got {lo} {hi}")
+
+
+def _check_int(name: str, value: int, lo: int, hi: int, why: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not lo <= value <= hi:
+        raise CalibrateConfigError(f"{name} must be an integer in [{lo}, {hi}] ({why}), got {value!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationRun:
+    """The outcome of :func:`calibrate`, in memory.
+
+    ``params`` is the calibrated parameter set (``H`` and ``phi`` nominal),
+    ``result`` the solver's full result, ``report`` the JSON-ready report
+    (Table 1, errors vs truth, residuals, held-out accuracy, timings),
+    ``markdown`` its human-readable form, ``data`` the raw measurements.
+    """
+
+    params: DeltaParams
+    result: CalibrationResult
+    report: dict
+    markdown: str
+    data: CalibrationData
+
+    def write(self, out: str | Path) -> dict[str, Path]:
+        """Write ``calibrated.json``, ``calibration.json``, ``calibration.md`` and
+        ``calibration_data.json`` into ``out``; returns the paths by role."""
+        return write_outputs(out, self.result, self.report, self.markdown, self.data)
+
+
+def calibrate(config: CalibrateConfig, *, data: CalibrationData | None = None,
+              data_source: str | None = None,
+              progress: Callable[[int], None] | None = None,
+              notes: Callable[[str], None] | None = None) -> CalibrationRun:
+    """Run one calibration: capture on the simulator (or re-solve ``data``), solve, score.
+
+    Parameters
+    ----------
+    config : CalibrateConfig
+    data : CalibrationData, optional
+        Stored raw data to re-solve instead of capturing (``config.robot`` is
+        then only the truth to score against).
+    data_source : str, optional
+        Where ``data`` came from, recorded in the report's settings.
+    progress : callable, optional
+        ``progress(n)`` after every ``n`` poses captured.
+    notes : callable, optional
+        Receives one-line remarks (e.g. a fallback of the weighting).
+
+    Raises
+    ------
+    CalibrateConfigError
+        Capturing without an as-built robot.
+    calibration.errors.CalibrationError
+        Pose selection, capture or solver failures (see :mod:`calibration.errors`).
+    """
+    t_start = time.perf_counter()
+    ball = np.asarray(config.ball, float)
+    timings: dict = {}
+    info: dict = {}
+    truth = config.robot
+    captured = data is None
+    if captured:
+        if truth is None:
+            raise CalibrateConfigError("capturing needs the as-built robot to simulate")
+        data, info = _capture(config, truth, ball, progress)
+        timings["capture_wall_s"] = info["capture_wall_s"]
+    weights = config.weights
+    if weights == "spread" and np.any(np.einsum("kii->k", data.c_cov) <= 0):
+        if notes:
+            notes("the data carry no measured spread; using --weights none")
+        weights = "none"
+    res = solve(data, config.nominal, solver=config.solver, weights=weights)
+    timings["solve_s"] = res.solve_time
+    obs = analyse(data, res.params, res.P0)
+    heldout = (_heldout(config.nominal, truth, res.params, config.seed, config.heldout, ball)
+               if truth is not None else None)
+    settings = {"poses": data.n_poses, "images": int(np.median(data.n_images)), "seed": config.seed,
+                "solver": config.solver, "weights": weights, "data": data_source,
+                "ball_m": ball.tolist(), "method": config.method,
+                "distance_range_cm": [config.distance_range[0] * 1e2, config.distance_range[1] * 1e2],
+                "vision": config.vision if captured else None}
+    if info:
+        settings["sim"] = {k: v for k, v in info.items() if k != "capture_wall_s"}
+    vision_error = _vision_error(data, truth, info, ball) if info and truth is not None else None
+    timings["total_s"] = time.perf_counter() - t_start
+    report = build_report(res, data, config.nominal, truth=truth, heldout=heldout,
+                          observability=obs.as_dict(), timings=timings, settings=settings)
+    if vision_error is not None:
+        report["vision_error_vs_truth"] = vision_error
+    md = report_markdown(report, config.nominal, res.params, truth, observability_text(obs))
+    return CalibrationRun(params=res.params, result=res, report=report, markdown=md, data=data)
+
+
+def _capture(config: CalibrateConfig, truth: DeltaParams, ball: np.ndarray,
+             progress: Callable[[int], None] | None) -> tuple[CalibrationData, dict]:
+    rng = np.random.default_rng(np.random.SeedSequence([config.seed, 1]))
+    poses = select_poses(config.nominal, rng, config.poses, camera=Camera.default(), mount=CameraMount(),
+                         ball=ball, distance_range=tuple(config.distance_range))
+    setup = SimSetup(truth=truth, ball=tuple(ball.tolist()), seed=config.seed,
+                     static_render=not config.exact_sim, hold_physics=not config.exact_sim,
+                     vision=config.vision)
+    settings = CaptureSettings(n_images=config.images, method=config.method)
+    return capture_in_sim(setup, poses.q, settings, workers=config.workers, progress=progress)
+
+
+def _heldout(nominal: DeltaParams, truth: DeltaParams, calibrated: DeltaParams, seed: int, n: int,
+             ball: np.ndarray) -> dict:
+    """Position accuracy on poses that took no part in the fit (scoring: reads the truth)."""
+    rng_cal, rng_ws = (np.random.default_rng(s) for s in np.random.SeedSequence([seed, 7]).spawn(2))
+    region = select_poses(nominal, rng_cal, n, camera=Camera.default(), mount=CameraMount(), ball=ball)
+    ws = sample_workspace(nominal, rng_ws, n, distance_range=(0.05, np.inf))
+    sets = {"nominal": nominal, "calibrated": calibrated}
+    return {"calibration region (fresh poses, same selection)": heldout_errors(sets, truth, region.q),
+            "whole workspace (>= 5 cm from singularities)": heldout_errors(sets, truth, ik(nominal, ws))}
+
+
+def _vision_error(data: CalibrationData, truth: DeltaParams, info: dict, ball: np.ndarray) -> dict:
+    """Scoring only (simulation): measured ball centres against the true ones.
+
+    The true centre is the as-built robot's FK at the measured resolver
+    readings seen through the true camera mount. The depth slope (error of
+    the depth per metre of depth) is the part that acts like a scale error
+    of the increments, which the calibration turns into length errors.
+    """
+    mount = CameraMount(data.R_robot_cam, info["true_mount_offset"])
+    c_true = mount.camera_from_robot(fk(truth, data.q), ball)
+    err = data.c - c_true
+    slope, _ = np.polyfit(c_true[:, 2], err[:, 2], 1)
+    inc = -(err - err[data.reference]) @ data.R_robot_cam.T
+    return {"mean_mm": (err.mean(axis=0) * 1e3).tolist(), "std_mm": (err.std(axis=0) * 1e3).tolist(),
+            "max_abs_mm": (np.abs(err).max(axis=0) * 1e3).tolist(),
+            "depth_error_slope_mm_per_m": float(slope * 1e3),
+            "increment_error_rms_mm": (np.sqrt(np.mean(inc**2, axis=0)) * 1e3).tolist()}
