@@ -10,9 +10,12 @@ Models (state in the robot frame, SI):
 * ``"cv"`` constant velocity, state ``(p, v)`` (6,), process noise = white
   acceleration of spectral density ``accel_psd`` ((m/s^2)^2 / Hz) per axis;
 * ``"ca"`` constant acceleration, state ``(p, v, a)`` (9,), white jerk of
-  spectral density ``jerk_psd`` ((m/s^3)^2 / Hz).
+  spectral density ``jerk_psd`` ((m/s^3)^2 / Hz);
+* ``"fd"`` no filter at all (:class:`FiniteDifferenceEstimator`): the last
+  measurement and the finite difference of the last two — the baseline a
+  study compares the Kalman filters with.
 
-filterpy 2.0.0 pitfalls (DESIGN.md): ``kinematic_kf`` builds a wrong ``H`` and
+filterpy 2.0.0 pitfalls (docs/ARCHITECTURE.md, "Library pitfalls"): ``kinematic_kf`` builds a wrong ``H`` and
 a 1-D ``z`` broadcasts the state to (6, 3); so ``F``, ``H`` and ``Q`` are built
 here and ``z`` is always passed as a (3, 1) column.
 """
@@ -27,7 +30,10 @@ from filterpy.kalman import KalmanFilter
 
 from controller.errors import ControllerSettingsError, EstimatorError
 
-MODELS = ("cv", "ca")
+#: Kalman models of :class:`BallEstimator`.
+KALMAN_MODELS = ("cv", "ca")
+#: Every estimator :func:`make_estimator` builds.
+MODELS = (*KALMAN_MODELS, "fd")
 
 
 @dataclass(frozen=True)
@@ -135,8 +141,9 @@ class BallEstimator:
         initial_velocity_std: float = 1.0,
         initial_accel_std: float = 10.0,
     ) -> None:
-        if model not in MODELS:
-            raise ControllerSettingsError(f"unknown estimator model {model!r}; choose one of {MODELS}")
+        if model not in KALMAN_MODELS:
+            raise ControllerSettingsError(
+                f"unknown Kalman model {model!r}; choose one of {KALMAN_MODELS}")
         for name, v in (("accel_psd", accel_psd), ("jerk_psd", jerk_psd),
                         ("initial_velocity_std", initial_velocity_std),
                         ("initial_accel_std", initial_accel_std)):
@@ -262,3 +269,91 @@ class BallEstimator:
         self._require()
         x = self.transition(float(t) - self.t) @ self.kf.x
         return x[0:3, 0].copy(), x[3:6, 0].copy()
+
+
+class FiniteDifferenceEstimator:
+    """The ball's state without a filter: last measurement, finite-difference velocity.
+
+    Same interface as :class:`BallEstimator`. Position at the last measurement
+    time is that measurement; velocity is ``(z_k - z_{k-1}) / (t_k - t_{k-1})``
+    (zero after the first one); :meth:`predict` and :meth:`extrapolate` move the
+    position on at that velocity. The innovation's covariance is the sum of the
+    two measurements' (``R_{k-1} + R_k``), so the tracker's NIS gate still has
+    a scale; :meth:`inflate` has nothing to inflate.
+    """
+
+    model = "fd"
+
+    def __init__(self) -> None:
+        self.t: float | None = None
+        self._t_meas = 0.0
+        self._z = np.zeros(3)
+        self._v = np.zeros(3)
+        self._R = np.zeros((3, 3))
+
+    @property
+    def initialized(self) -> bool:
+        return self.t is not None
+
+    def _require(self) -> None:
+        if self.t is None:
+            raise EstimatorError("the ball estimator has no state yet: call initialize() first")
+
+    @property
+    def position(self) -> np.ndarray:
+        """Position (m) at the current time :attr:`t`, shape (3,)."""
+        self._require()
+        return self._z + self._v * (self.t - self._t_meas)
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Finite-difference velocity (m/s), shape (3,)."""
+        self._require()
+        return self._v.copy()
+
+    def reset(self) -> None:
+        self.t = None
+
+    def initialize(self, t: float, z: np.ndarray, R: np.ndarray) -> None:
+        z = np.asarray(z, dtype=float).reshape(3)
+        if not np.all(np.isfinite(z)):
+            raise EstimatorError(f"cannot initialise on a non-finite measurement {z.tolist()}")
+        self.t = self._t_meas = float(t)
+        self._z, self._v, self._R = z.copy(), np.zeros(3), np.asarray(R, dtype=float)
+
+    def predict(self, t: float) -> None:
+        self._require()
+        if float(t) < self.t - 1e-12:
+            raise EstimatorError(f"cannot predict backwards in time: t = {t} < {self.t}")
+        self.t = float(t)
+
+    def innovation(self, z: np.ndarray, R: np.ndarray) -> Innovation:
+        self._require()
+        y = np.asarray(z, dtype=float).reshape(3) - self.position
+        S = self._R + np.asarray(R, dtype=float)
+        return Innovation(y=y, S=S, nis=float(y @ np.linalg.solve(S, y)))
+
+    def update(self, z: np.ndarray, R: np.ndarray) -> Innovation:
+        inn = self.innovation(z, R)
+        z = np.asarray(z, dtype=float).reshape(3)
+        dt = self.t - self._t_meas
+        if dt > 0:
+            self._v = (z - self._z) / dt
+        self._z, self._t_meas, self._R = z.copy(), self.t, np.asarray(R, dtype=float)
+        return inn
+
+    def inflate(self, velocity_std: float, accel_std: float = 0.0) -> None:
+        """Nothing to inflate: the next difference re-learns the velocity anyway."""
+
+    def extrapolate(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        self._require()
+        return self._z + self._v * (float(t) - self._t_meas), self._v.copy()
+
+
+def make_estimator(model: str, *, accel_psd: float = 20.0, jerk_psd: float = 2000.0):
+    """The estimator named by ``model`` (one of :data:`MODELS`)."""
+    if model == "fd":
+        return FiniteDifferenceEstimator()
+    if model not in MODELS:
+        raise ControllerSettingsError(f"unknown estimator model {model!r}; choose one of {MODELS}")
+    return BallEstimator(model, accel_psd=accel_psd, jerk_psd=jerk_psd)

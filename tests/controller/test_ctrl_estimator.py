@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from controller.errors import ControllerSettingsError, EstimatorError
-from controller.estimator import BallEstimator, MeasurementNoise
+from controller.estimator import BallEstimator, MeasurementNoise, make_estimator
 
 T = 1.0 / 120.0
 NOISE = MeasurementNoise()
@@ -129,9 +129,41 @@ def test_bad_use_and_settings():
     est.initialize(1.0, np.zeros(3), _cov())
     with pytest.raises(EstimatorError, match="backwards"):
         est.predict(0.5)
-    with pytest.raises(ControllerSettingsError, match="unknown estimator model"):
+    with pytest.raises(ControllerSettingsError, match="unknown Kalman model"):
         BallEstimator("xyz")
     with pytest.raises(ControllerSettingsError, match="accel_psd"):
         BallEstimator(accel_psd=-1.0)
     with pytest.raises(ControllerSettingsError, match="sigma_center_px"):
         MeasurementNoise(sigma_center_px=0.0)
+
+
+def test_finite_difference_estimator_follows_a_constant_velocity_exactly():
+    # Noise-free samples of a straight line: the difference of two is the velocity
+    # itself, so the estimate agrees to float rounding (1e-12 m/s is far below
+    # anything the tracker could notice).
+    est = make_estimator("fd")
+    v = np.array([0.3, -0.2, 0.1])
+    R = 1e-8 * np.eye(3)
+    for k in range(5):
+        t = k / 120
+        z = np.array([0.1, 0.0, 1.4]) + v * t
+        if not est.initialized:
+            est.initialize(t, z, R)
+        else:
+            est.predict(t)
+            est.update(z, R)
+    np.testing.assert_allclose(est.velocity, v, atol=1e-12)
+    p, vel = est.extrapolate(5 / 120)
+    np.testing.assert_allclose(p, np.array([0.1, 0.0, 1.4]) + v * 5 / 120, atol=1e-12)
+    np.testing.assert_allclose(vel, v, atol=1e-12)
+
+
+def test_finite_difference_estimator_refuses_what_the_kalman_filter_refuses():
+    est = make_estimator("fd")
+    with pytest.raises(EstimatorError, match="no state yet"):
+        _ = est.position
+    est.initialize(1.0, np.zeros(3), np.eye(3))
+    with pytest.raises(EstimatorError, match="backwards"):
+        est.predict(0.5)
+    with pytest.raises(ControllerSettingsError, match="choose one of"):
+        make_estimator("kalman-ish")
