@@ -206,6 +206,17 @@ class DeltaParams:
         return self.replace(**{n: per_leg[:, j] for j, n in enumerate(free)})
 
 
+def scale_errors(nominal: DeltaParams, robot: DeltaParams, scale: float) -> DeltaParams:
+    """``nominal + scale * (robot - nominal)``, field by field (m, rad).
+
+    A robot built ``scale`` times worse (or better) than ``robot`` in the same
+    directions: the knob for studying how the size of the kinematic errors
+    drives the TIP penalty of uncalibrated parameters.
+    """
+    return nominal.replace(**{f: getattr(nominal, f) + scale * (getattr(robot, f) - getattr(nominal, f))
+                              for f in FIELDS})
+
+
 def _check_free(free: Sequence[str]) -> None:
     bad = [n for n in free if n not in FIELDS]
     if bad or len(set(free)) != len(free):

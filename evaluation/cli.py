@@ -15,7 +15,7 @@ from importlib.metadata import PackageNotFoundError, version
 from delta.errors import RobotenisError
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMANDS = ("reproduce", "kinematics", "check-sim", "bench", "calibrate", "track")
+COMMANDS = ("reproduce", "study", "kinematics", "check-sim", "bench", "calibrate", "track")
 
 
 def _version() -> str:

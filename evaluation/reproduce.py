@@ -35,7 +35,7 @@ from controller.tracker import TrackerSettings
 from delta.camera import Camera
 from delta.errors import RobotenisError
 from delta.jsonio import write_json
-from delta.params import FIELDS, DeltaParams
+from delta.params import DeltaParams, scale_errors
 from evaluation.calibrate import MAX_IMAGES, MAX_POSES, MAX_WORKERS, CalibrateConfig, calibrate
 from evaluation.experiment import TrialResult, resolve_trajectory, run_trial
 from evaluation.figures import plot_errors, plot_tip
@@ -68,7 +68,7 @@ class ReproduceConfig:
     calibration poses and images averaged per pose (paper: 300 x 500).
     ``duration``: simulated seconds per tracking trial. ``error_scale``: build
     the as-built robot with its departure from nominal multiplied by this
-    factor (see :func:`scale_errors`; 1 = ``robot`` as given). ``seed`` seeds
+    factor (see :func:`delta.params.scale_errors`; 1 = ``robot`` as given). ``seed`` seeds
     the calibration and, offset per trajectory, the trials. ``workers``:
     processes (0: one per core).
     """
@@ -208,17 +208,6 @@ def elapsed(t0: float) -> str:
 UNITS = ("TIP = sum|e| / sum|v| T (eq. 23): e in mm, v in mm per visual sample (T = 1/120 s); "
          "dimensionless, an effective lag in samples. 'true' uses the simulator's true error and "
          "ball velocity.")
-
-
-def scale_errors(nominal: DeltaParams, robot: DeltaParams, scale: float) -> DeltaParams:
-    """``nominal + scale * (robot - nominal)``, field by field (m, rad).
-
-    A robot built ``scale`` times worse (or better) than ``robot`` in the same
-    directions: the knob for studying how the size of the kinematic errors
-    drives the TIP penalty of uncalibrated parameters.
-    """
-    return nominal.replace(**{f: getattr(nominal, f) + scale * (getattr(robot, f) - getattr(nominal, f))
-                              for f in FIELDS})
 
 
 def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace | None = None,
