@@ -34,6 +34,7 @@ import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -202,6 +203,15 @@ class _Ramp:
 _NAN3 = np.full(3, np.nan)
 
 
+class _Estimate(NamedTuple):
+    """What the measure-and-estimate phase of one cycle reports."""
+
+    nis: float  # normalised innovation squared (NaN without an update)
+    maneuver: bool
+    lost: bool
+    coasting: bool
+
+
 def _default_measure() -> MeasureFn:
     from controller.vision import measure_ball  # imported late: cv2 only when measuring images
 
@@ -222,7 +232,7 @@ class VisualTracker:
         object with ``.position`` (m, camera frame); default
         ``controller.vision.measure_ball``. It may raise a
         :class:`~delta.errors.RobotenisError` or return a result whose ``ok``
-        (or ``valid``) attribute is false to say "no ball".
+        attribute is false to say "no ball".
     """
 
     def __init__(
@@ -280,9 +290,8 @@ class VisualTracker:
                                   method=self.settings.vision_method, roi=frame.window)
         except RobotenisError:
             return None
-        for flag in ("ok", "valid"):
-            if hasattr(result, flag) and not getattr(result, flag):
-                return None
+        if hasattr(result, "ok") and not result.ok:
+            return None
         c = np.asarray(result.position, dtype=float).reshape(3)
         if not np.all(np.isfinite(c)) or c[2] <= self.settings.ball_radius:
             return None
@@ -315,20 +324,43 @@ class VisualTracker:
         """Run one control cycle: wait for the next frame, measure, estimate, plan, actuate."""
         if not self._started:
             self.start()
-        s = self.settings
         frame = self.robot.next_frame(self._window)
-        if self._last_index is not None and frame.index > self._last_index + 1:
-            gap = frame.index - self._last_index - 1
-            self.dropped_frames += gap
-            self.lost_frames += gap
-        self._last_index = frame.index
+        self._count_dropped(frame.index)
         t_k = float(frame.t)
         q_k = np.asarray(frame.q, dtype=float)
         P_model = fk(self.params, q_k)
         cam_k = P_model + self.offset
-
-        # --- measure and estimate
         c_meas = self._measure(frame)
+        est = self._estimate(c_meas, t_k, cam_k)
+        ball_pos, ball_vel, error_vis, feature_error = self._controller_view(cam_k)
+        v_cmd, v_ff, saturated, at_limit = self._plan(t_k, P_model)
+        q_ref, qd_ref = self._actuate()
+        self._window = self._next_window(P_model, t_k, c_meas is None)
+        return TrackStep(
+            index=frame.index, t=t_k, q=q_k, window=frame.window,
+            ball_cam_meas=c_meas if c_meas is not None else _NAN3,
+            ball_pos=ball_pos, ball_vel=ball_vel, platform_model=P_model,
+            feature_error=feature_error, error_vis=error_vis, v_cmd=v_cmd, v_feedforward=v_ff,
+            q_ref=q_ref, qd_ref=qd_ref, nis=est.nis, maneuver=est.maneuver, lost=est.lost,
+            coasting=est.coasting, stopped=self._stopped, saturated=saturated, at_limit=at_limit,
+        )
+
+    def _count_dropped(self, index: int) -> None:
+        """Count the frames skipped since the last one as dropped (and lost)."""
+        if self._last_index is not None and index > self._last_index + 1:
+            gap = index - self._last_index - 1
+            self.dropped_frames += gap
+            self.lost_frames += gap
+        self._last_index = index
+
+    def _estimate(self, c_meas: np.ndarray | None, t_k: float, cam_k: np.ndarray) -> _Estimate:
+        """Feed the measurement (camera frame, m; None: no ball) to the filter at exposure t_k.
+
+        ``cam_k`` is the camera position (m, model robot frame) at t_k. Counts
+        lost frames and NIS-gated maneuvers; after ``max_coast`` s without a
+        measurement the filter is reset and the controller stops.
+        """
+        s = self.settings
         nis = math.nan
         used = False
         maneuver = False
@@ -362,17 +394,28 @@ class VisualTracker:
         if lost and not coasting:
             self._stopped = True
             self.estimator.reset()
+        return _Estimate(nis, maneuver, lost, coasting)
 
-        # --- what the controller sees at exposure
-        if self.estimator.initialized:
-            ball_pos, ball_vel = self.estimator.position, self.estimator.velocity
-            c_est = self.R.T @ (ball_pos - cam_k)
-            error_vis = c_est - self.law.desired
-            feature_error = self.law.feature_error(c_est) if c_est[2] > 0 else _NAN3
-        else:
-            ball_pos = ball_vel = error_vis = feature_error = _NAN3
+    def _controller_view(self, cam_k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What the controller sees at exposure: ``(ball_pos, ball_vel, error_vis, feature_error)``.
 
-        # --- plan for the actuation time
+        Robot frame (m, m/s) for the ball, camera frame for the errors; all NaN
+        before the filter has an estimate.
+        """
+        if not self.estimator.initialized:
+            return _NAN3, _NAN3, _NAN3, _NAN3
+        ball_pos, ball_vel = self.estimator.position, self.estimator.velocity
+        c_est = self.R.T @ (ball_pos - cam_k)
+        error_vis = c_est - self.law.desired
+        feature_error = self.law.feature_error(c_est) if c_est[2] > 0 else _NAN3
+        return ball_pos, ball_vel, error_vis, feature_error
+
+    def _plan(self, t_k: float, P_model: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, bool]:
+        """Plan the platform velocity for the actuation time and append it to the ramps.
+
+        Returns ``(v_cmd, v_feedforward, saturated, at_limit)`` (m/s, robot frame).
+        """
+        s = self.settings
         t_act = t_k + s.latency_periods * self.T
         last = self._ramps[-1]
         P_act = last.at(t_act)
@@ -400,23 +443,16 @@ class VisualTracker:
             self._ramps[-1] = new
         else:
             self._ramps.append(new)
+        return v_cmd, v_ff, saturated, at_limit
 
-        # --- actuate the plan whose time has come
+    def _actuate(self) -> tuple[np.ndarray, np.ndarray]:
+        """Send the plan whose time has come as a joint ramp; returns ``(q_ref, qd_ref)`` (rad, rad/s)."""
         t_now = float(self.robot.read_resolvers().t)
         P_now = self._ref(t_now)
         v_now = next((r.v for r in reversed(self._ramps) if r.t0 <= t_now + 1e-9), self._ramps[0].v)
         q_ref, qd_ref = joint_reference(self.params, P_now, v_now)
         self.robot.command_joints(q_ref, qd_ref)
-
-        self._window = self._next_window(P_model, t_k, c_meas is None)
-        return TrackStep(
-            index=frame.index, t=t_k, q=q_k, window=frame.window,
-            ball_cam_meas=c_meas if c_meas is not None else _NAN3,
-            ball_pos=ball_pos, ball_vel=ball_vel, platform_model=P_model,
-            feature_error=feature_error, error_vis=error_vis, v_cmd=v_cmd, v_feedforward=v_ff,
-            q_ref=q_ref, qd_ref=qd_ref, nis=nis, maneuver=maneuver, lost=lost, coasting=coasting,
-            stopped=self._stopped, saturated=saturated, at_limit=at_limit,
-        )
+        return q_ref, qd_ref
 
     def _step_allowed(self, P: np.ndarray, v: np.ndarray) -> bool:
         """A move is allowed inside the margin, or when it leads away from the boundary."""
