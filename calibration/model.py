@@ -30,8 +30,6 @@ misfit in m, which is what reports quote.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
-
 import numpy as np
 
 from delta.kinematics import radial
@@ -73,33 +71,17 @@ def unpack(
     return base.with_vector(U[:n], free), U[n:].copy()
 
 
-class RawParams(NamedTuple):
-    """The six per-leg arrays of a parameter set, unvalidated (m, rad; shape (3,) each).
-
-    The solver's inner loop evaluates the model for many candidate U; building
-    a validated :class:`~delta.DeltaParams` each time costs more than the model
-    itself. Every function here accepts either.
-    """
-
-    a: np.ndarray
-    b: np.ndarray
-    h: np.ndarray
-    theta0: np.ndarray
-    H: np.ndarray
-    phi: np.ndarray
-
-
-def unpack_raw(
+def unpack_unchecked(
     U: np.ndarray, base: DeltaParams, free: Sequence[str] = PAPER_FREE_FIELDS
-) -> tuple[RawParams, np.ndarray]:
-    """Like :func:`unpack` without validation: (RawParams, P0)."""
+) -> tuple[DeltaParams, np.ndarray]:
+    """Like :func:`unpack` without validation (the solver's inner loop): (candidate, P0).
+
+    The candidate comes from :meth:`delta.DeltaParams.with_vector_unchecked`:
+    an iterate may leave the valid robots on its way to the answer.
+    """
     U = np.asarray(U, dtype=float)
-    nf = len(free)
-    per_leg = U[: 3 * nf].reshape(3, nf)
-    values = {name: getattr(base, name) for name in FIELDS}
-    for j, name in enumerate(free):
-        values[name] = per_leg[:, j]
-    return RawParams(**values), U[3 * nf :].copy()
+    n = 3 * len(free)
+    return base.with_vector_unchecked(U[:n], free), U[n:].copy()
 
 
 def _check_poses(q: np.ndarray, Pi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -258,11 +258,11 @@ def solve(
             ) from exc
 
     def raw_fun(U: np.ndarray) -> np.ndarray:
-        p, P0 = model.unpack_raw(U, nominal, free)
+        p, P0 = model.unpack_unchecked(U, nominal, free)
         return model.residuals(p, P0, q, Pi)
 
     def raw_jac(U: np.ndarray) -> np.ndarray:
-        p, P0 = model.unpack_raw(U, nominal, free)
+        p, P0 = model.unpack_unchecked(U, nominal, free)
         return model.jacobian(p, P0, q, Pi, free)
 
     k = data.n_poses

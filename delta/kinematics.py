@@ -42,20 +42,12 @@ def _radial_of(phi: np.ndarray) -> np.ndarray:
 
 
 @lru_cache(maxsize=64)
-def _cached_radial(params: DeltaParams) -> np.ndarray:
-    # DeltaParams are immutable values hashed by identity, so their derived
-    # constants can be cached (these functions run every 8 ms in the loops).
-    return _radial_of(params.phi)
-
-
 def radial(params: DeltaParams) -> np.ndarray:
     """Unit radial vector of each leg, shape (3, 3) (row i is leg i); read-only.
 
-    ``params`` may be any object with a ``phi`` array (the calibration passes
-    light-weight tuples); only :class:`DeltaParams` results are cached.
+    Cached per parameter set: DeltaParams are immutable values hashed by
+    identity, and these functions run every 8 ms in the loops.
     """
-    if isinstance(params, DeltaParams):
-        return _cached_radial(params)
     return _radial_of(params.phi)
 
 

@@ -198,6 +198,28 @@ class DeltaParams:
         per_leg = vector.reshape(3, len(free))
         return self.replace(**{n: per_leg[:, j] for j, n in enumerate(free)})
 
+    # ------------------------------------------------ unvalidated candidates
+    def with_vector_unchecked(self, vector: np.ndarray, free: Sequence[str] = PAPER_FREE_FIELDS) -> DeltaParams:
+        """Like :meth:`with_vector` but *without* validation: a candidate, not a robot.
+
+        For the calibration's inner loop, which evaluates the constraint
+        equations at many candidate vectors; an iterate may pass through
+        values no real robot has (a step overshooting a length), and
+        validating each candidate would cost more than the model itself.
+        ``__post_init__`` is bypassed entirely (nothing is checked, not even
+        shapes: ``vector`` must hold ``3 * len(free)`` finite floats); the
+        fields are read-only float arrays of shape (3,) as usual. Validate
+        the final answer with :meth:`with_vector`.
+        """
+        per_leg = np.array(vector, dtype=float).reshape(3, len(free))
+        per_leg.setflags(write=False)
+        candidate = object.__new__(DeltaParams)
+        for name in FIELDS:
+            object.__setattr__(candidate, name, getattr(self, name))
+        for j, name in enumerate(free):
+            object.__setattr__(candidate, name, per_leg[:, j])
+        return candidate
+
 
 def _check_free(free: Sequence[str]) -> None:
     bad = [n for n in free if n not in FIELDS]
