@@ -18,7 +18,8 @@ from delta.kinematics import ik
 from delta.params import DeltaParams
 from delta.workspace import sample_workspace
 from sim import trajectories
-from sim.render import CameraPose, InHandCamera, view_matrix
+from sim.render import InHandCamera
+from sim.tiny_render import CameraPose, view_matrix
 from sim.world import World, WorldConfig
 
 
@@ -82,13 +83,17 @@ def _random_rotation(rng: np.random.Generator) -> np.ndarray:
 
 
 def test_pose_geometry_in_scalars_equals_the_array_formulas():
-    """CameraPose's scalar camera-frame point and view matrix: the array formulas' numbers exactly."""
+    """CameraPose's scalar camera-frame point (to 1e-15) and view matrix (exactly): the array formulas."""
     rng = np.random.default_rng(9)
     sign = np.array([1.0, -1.0, -1.0])
     for _ in range(200):
         pose = CameraPose(_random_rotation(rng), rng.normal(size=3))
         p = rng.normal(size=3)
-        assert list(pose._camera_from_world_point(p.tolist())) == pose.camera_from_world(p).tolist()
+        # Different code paths (scalars vs numpy's vector-matrix product, which
+        # goes to OpenBLAS): equal only to an ulp on some CPUs (AVX-512
+        # kernels), so compared to 1e-15 m for O(1) inputs, not bit for bit.
+        np.testing.assert_allclose(pose.camera_from_world_point(p.tolist()), pose.camera_from_world(p),
+                                   rtol=0, atol=1e-15)
         # The view matrix [R_gl^T, -R_gl^T t; 0 0 0 1], column-major, R_gl = R diag(1, -1, -1).
         rows = (pose.R_world_cam * sign).T
         expected = np.eye(4)
@@ -107,10 +112,10 @@ def test_window_renders_reusing_the_rectangle_tables_are_unchanged():
         hits = 0
         for dx in np.linspace(0.0, 2e-4, 6):  # sub-pixel moves: mostly the same rectangle
             ball.move(np.array([0.01 + dx, -0.005, 0.5]))
-            key = cam._rect_key
+            key = cam.resampler.rect_key
             kept = cam.render_coverage(pose, window)
-            hits += cam._rect_key == key
-            cam._rect_key = cam._box_key = None  # force fresh tables and box geometry
+            hits += cam.resampler.rect_key == key
+            cam.resampler.clear_caches()  # force fresh tables and box geometry
             fresh = cam.render_coverage(pose, window)
             np.testing.assert_array_equal(kept, fresh)
         assert hits >= 3  # the cache was actually exercised
