@@ -57,7 +57,8 @@ def grid(camera: Camera) -> list[np.ndarray]:
 def _sim_renderer(camera: Camera):
     """centre (m, camera frame) -> coverage from the PyBullet in-hand camera, or None if unavailable."""
     try:
-        from sim.render import CameraPose, InHandCamera
+        from sim.render import InHandCamera
+        from sim.tiny_render import CameraPose
     except ImportError:
         return None
     cam = InHandCamera(camera, noise_sigma=0.0)

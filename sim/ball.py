@@ -50,7 +50,7 @@ depth from ~0.13 m to ~2 m.
 
 The inside of the rim (a uniform flat-lit ball) is not drawn — each covered
 pixel costs the tiny renderer ~0.2 us — but filled by the renderer
-(:mod:`sim.render`) over the image of :attr:`RingGeometry.hole_radius`, a
+(:mod:`sim.ball_conic`) over the image of :attr:`RingGeometry.hole_radius`, a
 quarter of the way into the rim, where the rim itself is drawn with coverage
 ~0.9 (the fill only touches undrawn pixels).
 

@@ -244,7 +244,8 @@ def ball_render(config: WorldConfig | None = None, depths=(0.3, 0.5, 0.8),
     offset (px) and equivalent radius ``sqrt(area / pi)`` relative error.
     """
     from sim.exact_render import ball_coverage
-    from sim.render import CameraPose, InHandCamera
+    from sim.render import InHandCamera
+    from sim.tiny_render import CameraPose
 
     config = config or WorldConfig()
     cam = config.camera

@@ -32,3 +32,15 @@ class UnreachableTrajectoryError(SimError, ValueError):
         super().__init__(message)
         self.t = t
         self.point = point
+
+
+class RenderError(SimError, ValueError):
+    """A camera render that cannot be done (bad window, bad pose, camera inside the ball)."""
+
+
+class WindowError(RenderError):
+    """A read-out window that is not inside the sensor."""
+
+
+class BallBehindCameraError(RenderError):
+    """A ball that is not entirely in front of the camera (no elliptic silhouette)."""

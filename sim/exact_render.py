@@ -19,10 +19,7 @@ import numpy as np
 
 from delta.camera import BALL_RADIUS, Camera, sphere_silhouette_pixels
 from delta.interfaces import Window
-
-#: Default grey levels: a bright ball on a darker uniform background (as in ``sim``).
-BACKGROUND_LEVEL = 60.0
-BALL_LEVEL = 200.0
+from sim.sensor import BACKGROUND_LEVEL, BALL_LEVEL
 
 
 def _angle_margin(rays: np.ndarray, axis: np.ndarray, cos_half: float) -> np.ndarray:

@@ -22,7 +22,9 @@ import numpy as np
 
 from delta.camera import sphere_silhouette_pixels
 from delta.interfaces import Window
-from sim.render import NOISE_SIGMA, CameraPose, InHandCamera
+from sim.render import InHandCamera
+from sim.sensor import NOISE_SIGMA
+from sim.tiny_render import CameraPose
 from sim.world import World
 
 #: Camera motion (m, and entries of R) below which a frame counts as unchanged.

@@ -97,7 +97,7 @@ class WorldConfig:
         Ball radius (m).
     image_noise_std : float
         Sensor read noise (grey levels, standard deviation; 2.5 as
-        :data:`sim.render.NOISE_SIGMA`).
+        :data:`sim.sensor.NOISE_SIGMA`).
     render : bool
         False: frames carry no image (an empty array) — for physics-only runs.
     """

@@ -17,12 +17,9 @@ from sim.ball import (
     polygon_factor,
     ramp_profile,
 )
-from sim.render import (
-    BallBehindCameraError,
-    InHandCamera,
-    RenderError,
-    WindowError,
-)
+from sim.errors import BallBehindCameraError, RenderError, WindowError
+from sim.render import InHandCamera
+from sim.sensor import uniform_u16
 from sim.render_check import check_rendering, image_moments, polygon_moments
 
 CAMERA = Camera.default()
@@ -210,13 +207,11 @@ def test_noise_is_seeded_and_has_stated_sigma(renderer):
 
 
 def test_noise_draws_are_uniform_16_bit_words():
-    # _uniform_u16 splits raw 64-bit outputs into four 16-bit words: they must
+    # uniform_u16 splits raw 64-bit outputs into four 16-bit words: they must
     # be uniform on 0..65535 and independent of their position in the word.
-    from sim.render import _uniform_u16
-
-    draw = _uniform_u16(np.random.default_rng(7), (401, 301))  # odd count: a partial word
+    draw = uniform_u16(np.random.default_rng(7), (401, 301))  # odd count: a partial word
     assert draw.dtype == np.uint16 and draw.shape == (401, 301)
-    np.testing.assert_array_equal(draw, _uniform_u16(np.random.default_rng(7), (401, 301)))
+    np.testing.assert_array_equal(draw, uniform_u16(np.random.default_rng(7), (401, 301)))
     flat = draw.ravel()[: (draw.size // 4) * 4].astype(float)
     for lane in range(4):  # each word position: mean 32767.5, sd 18918.6
         x = flat[lane::4]  # 30k samples: the mean is known to +-109 (1 sigma)

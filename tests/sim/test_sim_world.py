@@ -168,7 +168,7 @@ def test_unreachable_ball_trajectory_is_reported():
 
 def test_camera_sees_the_ball_where_the_truth_says():
     from sim.exact_render import ball_coverage
-    from sim.render import BACKGROUND_LEVEL, BALL_LEVEL
+    from sim.sensor import BACKGROUND_LEVEL, BALL_LEVEL
 
     # Platform off to the side of the hanging ball: the ball appears off-centre
     # (robot x = camera x, robot y = camera y: up-left of the centre here).
