@@ -85,16 +85,16 @@ def bench_frames(n_poses: int, n_images: int) -> dict:
             "ms_per_frame": stats["wall_time"] / frames * 1e3, "held_fraction": info["held_fraction"],
             "render_counts": info["render_counts"]}
     # The vision alone on the same kind of frames, for the split.
-    from calibration.capture import _Session, vision_measure
+    from calibration.capture import CaptureSession, vision_measure
     from controller.vision import measure_ball, measure_still
     from sim.world import World, WorldConfig
     with World(WorldConfig(), seed=0, ball=DEFAULT_BALL) as world:
-        session = _Session(world.robot, CaptureSettings(), vision_measure(world.robot.camera))
+        session = CaptureSession(world.robot, CaptureSettings(), vision_measure(world.robot.camera))
         session.move_to(poses.q[0])
         session.settle()
         frame = world.robot.next_frame()
         pos, semi = session.measure(frame)
-        window = session._window_for(pos, semi)
+        window = session.window_for(pos, semi)
         frames = [world.robot.next_frame(window) for _ in range(50)]
         cam = world.robot.camera
         per = _median_time(lambda: [measure_ball(f.image, cam, 0.019, roi=f.window) for f in frames], 3)

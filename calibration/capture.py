@@ -164,7 +164,14 @@ def _min_jerk(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return 10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4
 
 
-class _Session:
+class CaptureSession:
+    """One capture's conversation with the robot: move, settle, measure a pose.
+
+    :func:`capture` runs one per pose list; benchmarks drive one directly to
+    time the vision on the capture's own frames. ``stats`` counts the frames
+    spent per phase.
+    """
+
     def __init__(self, robot: RobotInterface, settings: CaptureSettings, measure: Measure) -> None:
         self.robot = robot
         self.s = settings
@@ -205,7 +212,8 @@ class _Session:
                 return True
         return False
 
-    def _window_for(self, position: np.ndarray, semi_major: float) -> Window:
+    def window_for(self, position: np.ndarray, semi_major: float) -> Window:
+        """Read-out window around the ball at ``position`` (m, camera frame), ellipse ``semi_major`` px."""
         cam = self.robot.camera
         uv = cam.project(position)
         size = int(2 * math.ceil(semi_major * 1.05 + self.s.window_margin_px))
@@ -221,7 +229,7 @@ class _Session:
         except self.errors as exc:
             return None, f"ball not visible in the full frame: {exc}"
         qs = [np.asarray(frame.q, dtype=float)]
-        window = self._window_for(pos, semi)
+        window = self.window_for(pos, semi)
         frames = [self.robot.next_frame(window) for _ in range(n - 1)]
         self.stats.frames_measuring += len(frames)
         qs += [np.asarray(f.q, dtype=float) for f in frames]
@@ -293,7 +301,7 @@ def capture(
     measure = measure or vision_measure(robot.camera, ball_radius, settings.method)
     q_targets = np.asarray(q_targets, dtype=float).reshape(-1, 3)
     t0 = time.perf_counter()
-    session = _Session(robot, settings, measure)
+    session = CaptureSession(robot, settings, measure)
     start_q = session.last_q.copy()
     records, skipped = [], []
     for k, qt in enumerate(q_targets):

@@ -17,7 +17,6 @@ File: JSON, SI units, ``{"format": "robotenis-calibration-data", "version": 1,
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -203,8 +202,3 @@ class CalibrationData:
             holds inconsistent or non-finite values.
         """
         return load_json_file(path, cls.from_dict, CalibrationDataError, "calibration data")
-
-
-def finite_or_none(x: float) -> float | None:
-    """JSON helper: a float, or None when it is not finite."""
-    return float(x) if math.isfinite(x) else None

@@ -30,6 +30,7 @@ misfit in m, which is what reports quote.
 from __future__ import annotations
 
 from collections.abc import Sequence
+
 import numpy as np
 
 from delta.kinematics import radial

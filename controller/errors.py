@@ -15,7 +15,3 @@ class ControllerSettingsError(ControllerError, ValueError):
 
 class EstimatorError(ControllerError):
     """The Kalman filter was used before it was initialised, or given bad data."""
-
-
-class BallLostError(ControllerError):
-    """The ball could not be found for longer than the controller may coast."""

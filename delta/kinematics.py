@@ -119,11 +119,13 @@ def fk(params: DeltaParams, q: np.ndarray) -> np.ndarray:
     return c1 + x[..., None] * ex + y[..., None] * ey + z[..., None] * ez
 
 
-def _leg_local(params: DeltaParams, P: np.ndarray):
+def leg_local(params: DeltaParams, P: np.ndarray):
     """Platform joint C_i relative to the motor axis, in each leg's plane frame.
 
-    Returns (dx, cy, cz), each (..., 3): radial, tangential and vertical offset
-    of C_i from A_i.
+    ``P`` : platform centre (m), shape (..., 3), already checked finite.
+    Returns (dx, cy, cz), each (..., 3) (m): radial, tangential and vertical
+    offset of C_i from A_i (the inverse kinematics and the workspace margin
+    both solve the leg in this plane).
     """
     c, s = np.cos(params.phi), np.sin(params.phi)
     px, py, pz = P[..., 0:1], P[..., 1:2], P[..., 2:3]
@@ -161,7 +163,7 @@ def ik(params: DeltaParams, P: np.ndarray) -> np.ndarray:
             f"P_z = {float(np.min(P[..., 2])):.4g} m is outside the workspace: the platform must be "
             "below the base plane (z > 0, robot z points down)"
         )
-    dx, cy, cz = _leg_local(params, P)
+    dx, cy, cz = leg_local(params, P)
     a, b = params.a, params.b
     # |B - C|^2 = b^2  <=>  dx cos(theta) + cz sin(theta) = K
     K = (a**2 + dx**2 + cy**2 + cz**2 - b**2) / (2 * a)

@@ -199,7 +199,9 @@ class DeltaParams:
         return self.replace(**{n: per_leg[:, j] for j, n in enumerate(free)})
 
     # ------------------------------------------------ unvalidated candidates
-    def with_vector_unchecked(self, vector: np.ndarray, free: Sequence[str] = PAPER_FREE_FIELDS) -> DeltaParams:
+    def with_vector_unchecked(
+        self, vector: np.ndarray, free: Sequence[str] = PAPER_FREE_FIELDS
+    ) -> DeltaParams:
         """Like :meth:`with_vector` but *without* validation: a candidate, not a robot.
 
         For the calibration's inner loop, which evaluates the constraint

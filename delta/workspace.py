@@ -26,7 +26,7 @@ from collections.abc import Callable
 import numpy as np
 
 from delta.errors import UnreachablePoseError
-from delta.kinematics import _leg_local, ik, leg_vectors
+from delta.kinematics import ik, leg_local, leg_vectors
 from delta.params import DeltaParams
 
 #: Geometric arm-angle range the mechanism allows (rad): arms may not swing
@@ -45,7 +45,7 @@ def boundary_margin(params: DeltaParams, P: np.ndarray) -> np.ndarray:
     Negative outside the workspace. Vectorised over P of shape (..., 3).
     """
     P = np.asarray(P, dtype=float)
-    dx, cy, cz = _leg_local(params, P)
+    dx, cy, cz = leg_local(params, P)
     rho = np.hypot(dx, cz)
     far = np.sqrt((params.a + rho) ** 2 + cy**2) - params.b
     near = params.b - np.sqrt((params.a - rho) ** 2 + cy**2)

@@ -112,8 +112,3 @@ def sphere_from_cone(cone: np.ndarray, radius: float) -> tuple[np.ndarray, float
     asymmetry = math.hypot(m00 - m11, 2 * m01) / abs(lam_p)
     d = radius * math.sqrt(ratio)
     return np.array([x * d, y * d, z * d]), float(asymmetry)
-
-
-def measure_exact(conic_px: np.ndarray, camera: Camera, radius: float) -> tuple[np.ndarray, float]:
-    """Ball centre (m, camera frame) and cone asymmetry from an ideal-pixel conic."""
-    return sphere_from_cone(cone_from_conic(conic_px, camera), radius)

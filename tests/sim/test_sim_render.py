@@ -19,8 +19,8 @@ from sim.ball import (
 )
 from sim.errors import BallBehindCameraError, RenderError, WindowError
 from sim.render import InHandCamera
-from sim.sensor import uniform_u16
 from sim.render_check import check_rendering, image_moments, polygon_moments
+from sim.sensor import uniform_u16
 
 CAMERA = Camera.default()
 IDENTITY = (np.eye(3), np.zeros(3))

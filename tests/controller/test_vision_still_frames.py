@@ -1,4 +1,4 @@
-"""Review of the still-ball path: polarity, full frames, stack size, shifted and bad frames, batched fits."""
+"""Still-ball frames in the odd cases: polarity, full frames, stack size, shifted and bad frames, batched fits."""
 
 from __future__ import annotations
 
