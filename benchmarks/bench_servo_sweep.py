@@ -38,6 +38,12 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.tracker import TrackerSettings
+from delta import DeltaParams
+from delta.kinematics import ik, jacobian
+from evaluation.experiment import run_trial
+from sim import trajectories
+
 RESULTS = Path(__file__).resolve().parent / "results"
 GAINS = (5.0, 10.0, 20.0, 30.0, 40.0, 60.0, 90.0)
 LATENCIES = (0, 1, 2, 3, 4, 6)
@@ -47,9 +53,6 @@ JERK_PSDS = (10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0)
 def _trial(job: tuple) -> dict:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from controller.tracker import TrackerSettings
-    from delta import DeltaParams
-    from evaluation.experiment import run_trial
 
     sweep, value, traj, duration, params_label = job
     robot = DeltaParams.table1()
@@ -73,9 +76,6 @@ LONG_TRAJECTORIES = ("line", "circle", "figure-eight", "smooth-random", "ping-po
 def _long_trial(job: tuple) -> dict:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from delta import DeltaParams
-    from evaluation.experiment import run_trial
-    from sim import trajectories
 
     name, duration, params_label = job
     robot = DeltaParams.table1()
@@ -104,9 +104,6 @@ SCALES = (1.0, 2.0, 5.0, 10.0)
 def _scale_trial(job: tuple) -> dict:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from delta import DeltaParams
-    from delta.kinematics import ik, jacobian
-    from evaluation.experiment import run_trial
 
     scale, traj, duration, params_label = job
     nominal, table1 = DeltaParams.nominal(), DeltaParams.table1()
@@ -177,7 +174,6 @@ def _plot(rows: list[dict], defaults: dict, path: Path) -> None:
 
 
 def main() -> int:
-    from controller.tracker import TrackerSettings
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="one trajectory, 2 s trials")

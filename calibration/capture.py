@@ -96,6 +96,8 @@ class VisionMeasure:
         self.camera, self.radius, self.method = camera, radius, method
 
     def __call__(self, frame: Frame) -> tuple[np.ndarray, float]:
+        # controller.vision loads cv2 (~0.25 s): only when the default measure
+        # runs (the capture itself works with any Measure, e.g. the tests' fakes).
         from controller.vision import VisionError, measure_ball
 
         m = measure_ball(frame.image, self.camera, self.radius, method=self.method, roi=frame.window)
@@ -105,7 +107,7 @@ class VisionMeasure:
 
     def many(self, frames: Sequence[Frame]) -> list[np.ndarray | None]:
         """Ball centres (m, camera frame) of frames of one window of a still ball; None: unusable."""
-        from controller.vision import BallMeasurement, measure_still
+        from controller.vision import BallMeasurement, measure_still  # cv2: see __call__
 
         if not frames:
             return []
@@ -145,7 +147,7 @@ def _measure_still(measure: Measure, frames: Sequence[Frame],
 
 def _vision_errors() -> tuple[type[BaseException], ...]:
     """What a measurement may raise for an unusable frame (anything else is a bug and propagates)."""
-    from controller.vision import VisionError
+    from controller.vision import VisionError  # cv2 only when a capture runs (see VisionMeasure)
 
     return (VisionError,)
 
@@ -239,7 +241,7 @@ class CaptureSession:
             return None, f"the ball is not measurable in the {window.width}x{window.height} window: {exc}"
         positions = [pos, *(p for p in measured if p is not None)]
         rejected = len(measured) + 1 - len(positions)
-        from controller.vision import robust_inliers
+        from controller.vision import robust_inliers  # cv2 only when a capture runs (see VisionMeasure)
 
         P = np.array(positions)
         keep = robust_inliers(P, self.s.outlier_sigmas, floor=1e-7)

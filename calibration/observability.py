@@ -33,6 +33,7 @@ import scipy.linalg
 
 from calibration import model
 from calibration.data import CalibrationData
+from delta.kinematics import fk
 from delta.params import PAPER_FREE_FIELDS, DeltaParams
 
 FULL_FIELDS = model.ALL_FIELDS
@@ -156,8 +157,6 @@ def analyse(
     noise : float
         Standard deviation (m) of each increment component for the standard-error study.
     """
-    from delta.kinematics import fk
-
     q, Pi = data.q, data.increments()
     P0 = fk(params, q[data.reference]) if P0 is None else np.asarray(P0, dtype=float)
     names = model.unknown_names(FULL_FIELDS)

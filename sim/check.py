@@ -35,6 +35,10 @@ from delta.interfaces import Window
 from delta.kinematics import fk, ik, jacobian
 from delta.params import DeltaParams
 from delta.workspace import sample_workspace
+from sim.exact_render import ball_coverage
+from sim.render import InHandCamera
+from sim.render_check import check_rendering
+from sim.tiny_render import CameraPose
 from sim.world import World, WorldConfig
 
 #: Issue 3 thresholds (SI): check-sim exits 1 when one is exceeded.
@@ -243,10 +247,6 @@ def ball_render(config: WorldConfig | None = None, depths=(0.3, 0.5, 0.8),
     :func:`sim.exact_render.ball_coverage` (ray-cast, supersampled): centroid
     offset (px) and equivalent radius ``sqrt(area / pi)`` relative error.
     """
-    from sim.exact_render import ball_coverage
-    from sim.render import InHandCamera
-    from sim.tiny_render import CameraPose
-
     config = config or WorldConfig()
     cam = config.camera
     renderer = InHandCamera(cam, noise_sigma=0.0)
@@ -299,8 +299,6 @@ def ball_silhouette(config: WorldConfig, rng: np.random.Generator) -> dict:
     polygon moments, over a 9-point field grid x 4 depths + random poses, both
     render modes; the issue's two keys are the worst over both modes.
     """
-    from sim.render_check import check_rendering
-
     raw = check_rendering(config.camera, rng, radius=config.ball_radius)
     out = {k: v for k, v in raw.items() if not isinstance(v, dict) and k != "method"}
     out["n_ball_poses"] = out.pop("n_poses")

@@ -51,6 +51,7 @@ from delta.workspace import JOINT_LIMITS
 from sim import trajectories
 from sim._pybullet import pb
 from sim.errors import MechanismError, SimError, UnreachableTrajectoryError
+from sim.render import InHandCamera
 from sim.resolvers import ResolverModel
 from sim.robot import DeltaMechanism, MechanismSpec, configure_physics
 from sim.trajectories import Trajectory
@@ -280,7 +281,7 @@ class World:
             self._renderer = None
             if cfg.render:
                 if renderer_factory is None:
-                    from sim.render import InHandCamera as renderer_factory
+                    renderer_factory = InHandCamera
                 # The camera renders the world's own client: the mechanism has no
                 # visual shapes, so the ball is all the tiny renderer draws.
                 self._renderer = renderer_factory(cfg.camera, client=self.client,

@@ -51,7 +51,8 @@ EDGE_BLUR_VARIANCE = 1.0 / 12.0 + 1.0 / 6.0
 PROFILE_STEP = 0.25
 _STEPS = np.arange(-PROFILE_HALF_LENGTH, PROFILE_HALF_LENGTH + 1e-9, PROFILE_STEP)
 _WINDOW_OFFSETS = np.arange(2 * EDGE_WINDOW_SAMPLES + 2)
-_WINDOW_MIDS = (_WINDOW_OFFSETS[:-1] + 0.5) * PROFILE_STEP
+#: Position (px, from the innermost sample) of each drop between samples of the widest window.
+EDGE_DROP_POSITIONS = (_WINDOW_OFFSETS[:-1] + 0.5) * PROFILE_STEP
 #: Rays whose inside level differs from its neighbours' (or whose outside level
 #: differs from the background) by more than this fraction of the contrast are
 #: dropped (specular spot, occluder).
@@ -134,7 +135,7 @@ _N_WINDOW = 2 * EDGE_WINDOW_SAMPLES + 2
 
 
 #: Integration half-widths (samples) the edge window can take.
-_WDW_RANGE = range(EDGE_WINDOW_MIN_SAMPLES, EDGE_WINDOW_SAMPLES + 1)
+EDGE_WINDOW_HALF_WIDTHS = range(EDGE_WINDOW_MIN_SAMPLES, EDGE_WINDOW_SAMPLES + 1)
 
 
 def _window_weights() -> np.ndarray:
@@ -142,7 +143,7 @@ def _window_weights() -> np.ndarray:
 
     The window's samples are taken *outermost first*. Columns: the
     trapezoid-rule "ink" (in samples) over the central ``2 wdw + 2`` samples
-    for each ``wdw`` in ``_WDW_RANGE``, then the sums ``sum_i drop_i m_i^p``
+    for each ``wdw`` in ``EDGE_WINDOW_HALF_WIDTHS``, then the sums ``sum_i drop_i m_i^p``
     (p = 0, 1, 2) of the profile's drop per sample (``drop_i = seg_i -
     seg_(i+1)``, inner samples first) times the power of the drop's position
     ``m_i`` (px, from the window's innermost sample), rewritten as weights on
@@ -150,21 +151,22 @@ def _window_weights() -> np.ndarray:
     all of them. The drop columns sum to zero, so a constant level does not
     change them; the ink columns sum to ``2 wdw + 1``.
     """
-    w = np.zeros((_N_WINDOW, len(_WDW_RANGE) + 3))
-    for j, wdw in enumerate(_WDW_RANGE):
+    w = np.zeros((_N_WINDOW, len(EDGE_WINDOW_HALF_WIDTHS) + 3))
+    for j, wdw in enumerate(EDGE_WINDOW_HALF_WIDTHS):
         lo = EDGE_WINDOW_SAMPLES - wdw
         w[lo : lo + 2 * wdw + 2, j] = 1.0
         w[lo, j] = w[lo + 2 * wdw + 1, j] = 0.5
     for p in range(3):
-        mp = _WINDOW_MIDS**p
-        w[:-1, len(_WDW_RANGE) + p] += mp
-        w[1:, len(_WDW_RANGE) + p] -= mp
+        mp = EDGE_DROP_POSITIONS**p
+        w[:-1, len(EDGE_WINDOW_HALF_WIDTHS) + p] += mp
+        w[1:, len(EDGE_WINDOW_HALF_WIDTHS) + p] -= mp
     out = np.ascontiguousarray(w[::-1])  # outermost sample first, as the profiles are
     out.setflags(write=False)
     return out
 
 
-_WEIGHTS = _window_weights()
+#: The matrix of :func:`_window_weights`: one product turns a ray's window into its moments.
+EDGE_MOMENT_WEIGHTS = _window_weights()
 
 
 def _circular_mean9(values: np.ndarray) -> np.ndarray:
@@ -305,7 +307,7 @@ def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int], blur_variance
     windows = np.ndarray((len(flat), n - _N_WINDOW + 1, _N_WINDOW), flat.dtype, flat,
                          strides=(flat.strides[0], flat.strides[1], flat.strides[1]))
     seg = windows[rows, kr - (wmax + 1)]
-    mom = seg @ _WEIGHTS
+    mom = seg @ EDGE_MOMENT_WEIGHTS
     inv_span = polarity / span_c[rows]  # 1 / (raw inside - raw outside)
     # (Polarity folded in: raw profiles go with raw levels.)
     out_rows = polarity * outside[rows]
@@ -316,7 +318,7 @@ def _edges(prof: np.ndarray, rays: _Rays, offset: tuple[int, int], blur_variance
     # First over the widest window, to measure the edge's spread (each frame's
     # median over its rays; the step itself spreads over one sample: its own
     # variance is removed)...
-    j_max = len(_WDW_RANGE) - 1
+    j_max = len(EDGE_WINDOW_HALF_WIDTHS) - 1
     if blur_variance is not None:
         blur = np.full(n_frames, float(blur_variance))
     else:

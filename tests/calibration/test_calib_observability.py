@@ -3,8 +3,10 @@
 import numpy as np
 from calib_fakes import pose_set
 
+from calibration.data import CalibrationData
 from calibration.observability import analyse, observability_text
 from calibration.poses import DEFAULT_BALL
+from calibration.solver import solve
 from calibration.synthetic import synthetic_data
 from delta import DeltaParams
 
@@ -36,8 +38,6 @@ def test_full_set_loses_exactly_the_H_columns():
 def test_common_phi_offset_is_a_camera_yaw():
     # Data whose R_robot_cam is off by a yaw eps: fitting phi too moves all three
     # phi_i by eps and leaves the rest exact — so phi is only as good as R_robot_cam.
-    from calibration.data import CalibrationData
-    from calibration.solver import solve
 
     truth = DeltaParams.table1()
     good = synthetic_data(truth, pose_set(300, 1).q, DEFAULT_BALL)
@@ -57,8 +57,6 @@ def test_a_vision_scale_error_is_a_robot_scale_error():
     # large are fitted exactly (zero residual) by the robot scaled by 1.001 — the
     # calibration's length scale is the vision's (the known ball radius), and no
     # residual can reveal an error of it.
-    from calibration.data import CalibrationData
-    from calibration.solver import solve
 
     truth = DeltaParams.table1()
     good = synthetic_data(truth, pose_set(300, 1).q, DEFAULT_BALL)

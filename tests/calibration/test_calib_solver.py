@@ -11,7 +11,7 @@ from calibration.poses import DEFAULT_BALL
 from calibration.solver import solve
 from calibration.synthetic import perturbed_robot, synthetic_data
 from delta import DeltaParams
-from delta.kinematics import fk
+from delta.kinematics import fk, ik
 
 NOMINAL = DeltaParams.nominal()
 #: Per-frame vision noise (m): lateral 0.02 mm, depth 0.1 mm (depth from size is worse).
@@ -128,7 +128,6 @@ def test_too_few_poses_are_refused():
 
 def _line_data(direction):
     P = np.array([0.0, 0.0, 1.3]) + np.linspace(-0.1, 0.1, 30)[:, None] * np.asarray(direction)
-    from delta.kinematics import ik
     return synthetic_data(DeltaParams.table1(), ik(NOMINAL, P), DEFAULT_BALL)
 
 
@@ -138,7 +137,6 @@ def test_collinear_poses_are_refused():
 
 
 def test_coplanar_poses_are_refused():
-    from delta.kinematics import ik
     g = np.linspace(-0.1, 0.1, 6)
     P = np.array([[x, y, 1.3] for x in g for y in g])
     with pytest.raises(DegeneratePoseSetError, match="in a plane"):

@@ -13,7 +13,12 @@ import cv2
 import numpy as np
 import pytest
 
-from controller.vision.edges import _WDW_RANGE, _WEIGHTS, _WINDOW_MIDS, EDGE_WINDOW_SAMPLES
+from controller.vision.edges import (
+    EDGE_DROP_POSITIONS,
+    EDGE_MOMENT_WEIGHTS,
+    EDGE_WINDOW_HALF_WIDTHS,
+    EDGE_WINDOW_SAMPLES,
+)
 from controller.vision.errors import BallOccludedError
 from controller.vision.exact import sphere_from_cone
 from controller.vision.measure import UNDISTORT_TOL_PX, undistort_iterations, undistort_points
@@ -76,16 +81,16 @@ def test_window_weights_reproduce_the_direct_moments():
     n_win = 2 * EDGE_WINDOW_SAMPLES + 2
     seg_out_first = rng.normal(size=(50, n_win)).cumsum(axis=1)
     seg = seg_out_first[:, ::-1]  # inner sample first, as the direct formulas read it
-    mom = seg_out_first @ _WEIGHTS
-    for j, wdw in enumerate(_WDW_RANGE):
+    mom = seg_out_first @ EDGE_MOMENT_WEIGHTS
+    for j, wdw in enumerate(EDGE_WINDOW_HALF_WIDTHS):
         lo = EDGE_WINDOW_SAMPLES - wdw
         s = seg[:, lo : lo + 2 * wdw + 2]
         trap = s.sum(axis=1) - 0.5 * (s[:, 0] + s[:, -1])
         np.testing.assert_allclose(mom[:, j], trap, rtol=1e-12, atol=1e-9)
     drop = seg[:, :-1] - seg[:, 1:]
     for p in range(3):
-        np.testing.assert_allclose(mom[:, len(_WDW_RANGE) + p], (drop * _WINDOW_MIDS**p).sum(axis=1),
-                                   rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(mom[:, len(EDGE_WINDOW_HALF_WIDTHS) + p],
+                                   (drop * EDGE_DROP_POSITIONS**p).sum(axis=1), rtol=1e-12, atol=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -1,4 +1,4 @@
-"""Still-ball frames in the odd cases: polarity, full frames, stack size, shifted and bad frames, batched fits."""
+"""Still-ball frames, odd cases: polarity, full frames, stack size, shifted and bad frames, batched fits."""
 
 from __future__ import annotations
 

@@ -5,10 +5,12 @@ import json
 import numpy as np
 import pytest
 
+from controller.tracker import TrackerSettings, VisualTracker
 from delta import DeltaParams
 from evaluation.cli import main
 from evaluation.experiment import run_trial
 from evaluation.tip import tip
+from sim.world import World, WorldConfig
 
 T = 1.0 / 120.0
 
@@ -105,8 +107,6 @@ def test_track_unreachable_csv_leaves_nothing(tmp_path, capsys):
 
 def test_ball_leaving_the_view_stops_the_robot_safely():
     """On the simulator: the ball vanishes (moved far out of view); the robot coasts, stops, holds."""
-    from controller.tracker import TrackerSettings, VisualTracker
-    from sim.world import World, WorldConfig
 
     robot = DeltaParams.table1()
     settings = TrackerSettings(max_coast=0.1)

@@ -8,6 +8,7 @@ import pytest
 from delta import DeltaParams
 from delta.kinematics import fk
 from sim._pybullet import pb
+from sim.check import fast_move, tilt_deg
 from sim.errors import MechanismError
 from sim.robot import DeltaMechanism, MechanismSpec, configure_physics
 
@@ -55,7 +56,6 @@ def test_bad_spec_is_refused():
 
 
 def test_drives_reach_6_m_per_s_and_58_m_per_s2():
-    from sim.check import fast_move
 
     result = fast_move(DeltaParams.table1())
     # The real robot's figures (issue 3); the planned profile peaks exactly there,
@@ -71,7 +71,6 @@ def test_drives_reach_6_m_per_s_and_58_m_per_s2():
 def test_tilt_measure_is_accurate_near_zero():
     from scipy.spatial.transform import Rotation
 
-    from sim.check import tilt_deg
 
     # arccos(trace) would lose everything below ~1e-6 deg; the skew form keeps it.
     for angle in (1e-9, 0.01, 30.0):

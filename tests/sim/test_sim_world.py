@@ -7,14 +7,18 @@ import math
 import numpy as np
 import pytest
 
+from delta import DeltaParams
 from delta.camera import CAMERA_PERIOD
 from delta.interfaces import RobotInterface, Window
 from delta.kinematics import fk, ik, jacobian
-from delta.workspace import JOINT_LIMITS
+from delta.workspace import JOINT_LIMITS, boundary_margin
 from sim import trajectories as tr
+from sim.check import THRESHOLDS, ball_render
 from sim.errors import SimError, UnreachableTrajectoryError
+from sim.exact_render import ball_coverage
 from sim.resolvers import DEFAULT_RESOLUTION, ResolverModel
-from sim.world import World, WorldConfig
+from sim.sensor import BACKGROUND_LEVEL, BALL_LEVEL
+from sim.world import BoundaryGuard, World, WorldConfig
 
 
 def _world(**kwargs) -> World:
@@ -167,8 +171,6 @@ def test_unreachable_ball_trajectory_is_reported():
 
 
 def test_camera_sees_the_ball_where_the_truth_says():
-    from sim.exact_render import ball_coverage
-    from sim.sensor import BACKGROUND_LEVEL, BALL_LEVEL
 
     # Platform off to the side of the hanging ball: the ball appears off-centre
     # (robot x = camera x, robot y = camera y: up-left of the centre here).
@@ -198,9 +200,6 @@ def test_bad_configuration_is_refused():
 
 
 def test_boundary_guard_matches_the_analytic_model():
-    from delta import DeltaParams
-    from delta.workspace import boundary_margin
-    from sim.world import BoundaryGuard
 
     params = DeltaParams.table1()
     guard = BoundaryGuard(params)
@@ -212,7 +211,6 @@ def test_boundary_guard_matches_the_analytic_model():
 
 
 def test_ball_render_check_meets_issue_thresholds():
-    from sim.check import THRESHOLDS, ball_render
 
     # A reduced field (centre and a far corner at 0.5 m) keeps the test short;
     # `robotenis check-sim` runs the full 3 depths x 5 field positions.
