@@ -12,7 +12,7 @@ Models (state in the robot frame, SI):
 * ``"ca"`` constant acceleration, state ``(p, v, a)`` (9,), white jerk of
   spectral density ``jerk_psd`` ((m/s^3)^2 / Hz).
 
-filterpy 2.0.0 pitfalls (DESIGN.md): ``kinematic_kf`` builds a wrong ``H`` and
+filterpy 2.0.0 pitfalls (docs/ARCHITECTURE.md, "Measured facts"): ``kinematic_kf`` builds a wrong ``H`` and
 a 1-D ``z`` broadcasts the state to (6, 3); so ``F``, ``H`` and ``Q`` are built
 here and ``z`` is always passed as a (3, 1) column.
 """

@@ -1,6 +1,6 @@
 """Delta kinematics from the paper's eqs. (1)–(2) and (4).
 
-Frames and conventions (DESIGN.md): robot frame origin at the base centre in
+Frames and conventions (docs/ARCHITECTURE.md, "Conventions"): robot frame origin at the base centre in
 the plane of the motor axes, z pointing *down* into the workspace. ``q`` is the
 resolver reading; the geometric arm angle of eq. (2) is ``theta = q + theta0``.
 

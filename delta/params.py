@@ -146,7 +146,7 @@ class DeltaParams:
 
     @classmethod
     def from_json(cls, path: str | Path) -> DeltaParams:
-        """Load a parameter file (JSON, SI units; see DESIGN.md)."""
+        """Load a parameter file (JSON, SI units; see docs/ARCHITECTURE.md, "Conventions")."""
         return load_json_file(path, cls.from_dict, InvalidParamsError, "parameter file")
 
     def to_json(self, path: str | Path) -> None:

@@ -41,7 +41,7 @@ from sim.render_check import check_rendering
 from sim.tiny_render import CameraPose
 from sim.world import World, WorldConfig
 
-#: Issue 3 thresholds (SI): check-sim exits 1 when one is exceeded.
+#: The simulator's acceptance thresholds (SI): check-sim exits 1 when one is exceeded.
 THRESHOLDS = {
     "fk_error_static_max_m": 0.02e-3,
     "fk_error_moving_max_m": 0.1e-3,

@@ -1,7 +1,7 @@
 """The arm resolvers: what the drives report of the arm angles.
 
 A resolver reads the arm angle relative to its own zero, which sits at the
-robot's true home offset: ``q = theta - theta0_true`` (DESIGN.md). The reading
+robot's true home offset: ``q = theta - theta0_true`` (docs/ARCHITECTURE.md, "Conventions"). The reading
 is then
 
 * perturbed by optional Gaussian noise (``noise_std``, rad, per reading), and

@@ -10,7 +10,7 @@ multibody dynamics, and the camera sees none of it (no visual shapes).
 The PyBullet world frame *is* the robot frame (origin at the base centre in the
 plane of the motor axes, z down), so gravity points along +z.
 
-Geometry (DESIGN.md, delta.kinematics): leg i's motor axis sits at
+Geometry (docs/ARCHITECTURE.md, "Conventions"; delta.kinematics): leg i's motor axis sits at
 ``A_i = H_i u_i`` with ``u_i = (cos phi_i, sin phi_i, 0)``; the joint axis is
 ``k_i = u_i x z`` so that a positive geometric angle theta swings the arm down:
 ``B_i = A_i + a_i (cos theta u_i + sin theta z)``. The rods of leg i join
@@ -18,7 +18,7 @@ Geometry (DESIGN.md, delta.kinematics): leg i's motor axis sits at
 spacing ``s``: a parallelogram of side ``b_i``, so the platform centre obeys
 the analytic model exactly and ``delta.kinematics.fk`` is the reference.
 
-Measured facts this module relies on (DESIGN.md): ``createMultiBody`` orders
+Measured facts this module relies on (docs/ARCHITECTURE.md, "Measured facts"): ``createMultiBody`` orders
 links depth-first — we give them depth-first and check the parents by joint
 name; link positions are relative to the parent *link* frame but constraint
 pivots to the *centre-of-mass* frame; spherical joints carry a default motor
@@ -339,7 +339,7 @@ class DeltaMechanism:
 
 def configure_physics(client: int, time_step: float, solver_iterations: int = 50,
                       erp: float = 0.8, solver: str = "dantzig") -> None:
-    """The engine settings the mechanism's accuracy depends on (DESIGN.md, measured).
+    """The engine settings the mechanism's accuracy depends on (docs/ARCHITECTURE.md, "Measured facts").
 
     A ~1 ms step, 50 solver iterations and a global ERP of 0.8 keep the
     closed chain within microns of the analytic model; 20 iterations or a

@@ -1,4 +1,4 @@
-"""The in-hand camera renderer and the impostor ball (issue 3: rendering part)."""
+"""The in-hand camera renderer and the impostor ball (rendering accuracy and errors)."""
 
 from __future__ import annotations
 
@@ -100,7 +100,7 @@ def test_impostor_pose_is_tangent_cone():
 
 # ------------------------------------------------------------------ accuracy
 def test_silhouette_matches_true_sphere_over_fov_and_depth():
-    # Issue 3 target: centre <= 0.1 px, equivalent radius <= 0.05 % in both modes.
+    # The renderer's target: centre <= 0.1 px, equivalent radius <= 0.05 % in both modes.
     # Measured on this grid (9 image positions x 4 depths + 8 random): 0.003 px and
     # 1.0e-4; the bounds below leave room for renderer/platform rounding but stay
     # well inside the issue's target.

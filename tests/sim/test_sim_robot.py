@@ -26,7 +26,7 @@ def test_assembly_matches_fk_and_holds_still(client, params):
     for _ in range(240):
         pb.stepSimulation(physicsClientId=client)
     P, R = mech.platform_pose()
-    # Issue 3 target: physics vs FK at the measured angles <= 0.02 mm static.
+    # The simulator's target: physics vs FK at the measured angles <= 0.02 mm static.
     assert np.linalg.norm(P - fk(params, mech.theta() - params.theta0)) < 2e-5
     # Tilt <= 0.01 deg static.
     assert np.degrees(np.arccos(np.clip(R[2, 2], -1, 1))) < 0.01
@@ -58,7 +58,7 @@ def test_bad_spec_is_refused():
 def test_drives_reach_6_m_per_s_and_58_m_per_s2():
 
     result = fast_move(DeltaParams.table1())
-    # The real robot's figures (issue 3); the planned profile peaks exactly there,
+    # The real robot's figures; the planned profile peaks exactly there,
     # the measured peaks may differ by the servo's ~1 ms lag: 2 % slack.
     assert result["fast_speed_max_mps"] > 0.98 * 6.0
     assert result["fast_accel_max_mps2"] > 0.98 * 58.0

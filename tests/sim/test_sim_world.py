@@ -93,7 +93,7 @@ def test_stable_over_60_s_of_motion():
     with _world(home=start) as world:
         worst_fk, worst_tilt = _track(world, traj, round(60.0 / CAMERA_PERIOD))
         assert world.t == pytest.approx(60.0)
-        # Issue 3 targets while moving: FK <= 0.1 mm, tilt <= 0.05 deg.
+        # The simulator's targets while moving: FK <= 0.1 mm, tilt <= 0.05 deg.
         assert worst_fk < 1e-4
         assert worst_tilt < 0.05
         # And the platform really followed (within 5 mm: servo lag at < 1 m/s).
