@@ -96,6 +96,8 @@ class VisionMeasure:
         self.camera, self.radius, self.method = camera, radius, method
 
     def __call__(self, frame: Frame) -> tuple[np.ndarray, float]:
+        # controller.vision loads cv2 (~0.25 s): only when the default measure
+        # runs (the capture itself works with any Measure, e.g. the tests' fakes).
         from controller.vision import VisionError, measure_ball
 
         m = measure_ball(frame.image, self.camera, self.radius, method=self.method, roi=frame.window)
@@ -105,7 +107,7 @@ class VisionMeasure:
 
     def many(self, frames: Sequence[Frame]) -> list[np.ndarray | None]:
         """Ball centres (m, camera frame) of frames of one window of a still ball; None: unusable."""
-        from controller.vision import BallMeasurement, measure_still
+        from controller.vision import BallMeasurement, measure_still  # cv2: see __call__
 
         if not frames:
             return []
@@ -145,7 +147,7 @@ def _measure_still(measure: Measure, frames: Sequence[Frame],
 
 def _vision_errors() -> tuple[type[BaseException], ...]:
     """What a measurement may raise for an unusable frame (anything else is a bug and propagates)."""
-    from controller.vision import VisionError
+    from controller.vision import VisionError  # cv2 only when a capture runs (see VisionMeasure)
 
     return (VisionError,)
 
@@ -164,7 +166,14 @@ def _min_jerk(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return 10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4
 
 
-class _Session:
+class CaptureSession:
+    """One capture's conversation with the robot: move, settle, measure a pose.
+
+    :func:`capture` runs one per pose list; benchmarks drive one directly to
+    time the vision on the capture's own frames. ``stats`` counts the frames
+    spent per phase.
+    """
+
     def __init__(self, robot: RobotInterface, settings: CaptureSettings, measure: Measure) -> None:
         self.robot = robot
         self.s = settings
@@ -205,7 +214,8 @@ class _Session:
                 return True
         return False
 
-    def _window_for(self, position: np.ndarray, semi_major: float) -> Window:
+    def window_for(self, position: np.ndarray, semi_major: float) -> Window:
+        """Read-out window around the ball at ``position`` (m, camera frame), ellipse ``semi_major`` px."""
         cam = self.robot.camera
         uv = cam.project(position)
         size = int(2 * math.ceil(semi_major * 1.05 + self.s.window_margin_px))
@@ -221,7 +231,7 @@ class _Session:
         except self.errors as exc:
             return None, f"ball not visible in the full frame: {exc}"
         qs = [np.asarray(frame.q, dtype=float)]
-        window = self._window_for(pos, semi)
+        window = self.window_for(pos, semi)
         frames = [self.robot.next_frame(window) for _ in range(n - 1)]
         self.stats.frames_measuring += len(frames)
         qs += [np.asarray(f.q, dtype=float) for f in frames]
@@ -231,7 +241,7 @@ class _Session:
             return None, f"the ball is not measurable in the {window.width}x{window.height} window: {exc}"
         positions = [pos, *(p for p in measured if p is not None)]
         rejected = len(measured) + 1 - len(positions)
-        from controller.vision import robust_inliers
+        from controller.vision import robust_inliers  # cv2 only when a capture runs (see VisionMeasure)
 
         P = np.array(positions)
         keep = robust_inliers(P, self.s.outlier_sigmas, floor=1e-7)
@@ -293,7 +303,7 @@ def capture(
     measure = measure or vision_measure(robot.camera, ball_radius, settings.method)
     q_targets = np.asarray(q_targets, dtype=float).reshape(-1, 3)
     t0 = time.perf_counter()
-    session = _Session(robot, settings, measure)
+    session = CaptureSession(robot, settings, measure)
     start_q = session.last_q.copy()
     records, skipped = [], []
     for k, qt in enumerate(q_targets):

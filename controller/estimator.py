@@ -15,7 +15,7 @@ Models (state in the robot frame, SI):
   measurement and the finite difference of the last two — the baseline a
   study compares the Kalman filters with.
 
-filterpy 2.0.0 pitfalls (docs/ARCHITECTURE.md, "Library pitfalls"): ``kinematic_kf`` builds a wrong ``H`` and
+filterpy 2.0.0 pitfalls (docs/ARCHITECTURE.md, "Measured facts"): ``kinematic_kf`` builds a wrong ``H`` and
 a 1-D ``z`` broadcasts the state to (6, 3); so ``F``, ``H`` and ``Q`` are built
 here and ``z`` is always passed as a (3, 1) column.
 """

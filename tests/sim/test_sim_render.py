@@ -1,4 +1,4 @@
-"""The in-hand camera renderer and the impostor ball (issue 3: rendering part)."""
+"""The in-hand camera renderer and the impostor ball (rendering accuracy and errors)."""
 
 from __future__ import annotations
 
@@ -17,13 +17,10 @@ from sim.ball import (
     polygon_factor,
     ramp_profile,
 )
-from sim.render import (
-    BallBehindCameraError,
-    InHandCamera,
-    RenderError,
-    WindowError,
-)
+from sim.errors import BallBehindCameraError, RenderError, WindowError
+from sim.render import InHandCamera
 from sim.render_check import check_rendering, image_moments, polygon_moments
+from sim.sensor import uniform_u16
 
 CAMERA = Camera.default()
 IDENTITY = (np.eye(3), np.zeros(3))
@@ -103,7 +100,7 @@ def test_impostor_pose_is_tangent_cone():
 
 # ------------------------------------------------------------------ accuracy
 def test_silhouette_matches_true_sphere_over_fov_and_depth():
-    # Issue 3 target: centre <= 0.1 px, equivalent radius <= 0.05 % in both modes.
+    # The renderer's target: centre <= 0.1 px, equivalent radius <= 0.05 % in both modes.
     # Measured on this grid (9 image positions x 4 depths + 8 random): 0.003 px and
     # 1.0e-4; the bounds below leave room for renderer/platform rounding but stay
     # well inside the issue's target.
@@ -210,13 +207,11 @@ def test_noise_is_seeded_and_has_stated_sigma(renderer):
 
 
 def test_noise_draws_are_uniform_16_bit_words():
-    # _uniform_u16 splits raw 64-bit outputs into four 16-bit words: they must
+    # uniform_u16 splits raw 64-bit outputs into four 16-bit words: they must
     # be uniform on 0..65535 and independent of their position in the word.
-    from sim.render import _uniform_u16
-
-    draw = _uniform_u16(np.random.default_rng(7), (401, 301))  # odd count: a partial word
+    draw = uniform_u16(np.random.default_rng(7), (401, 301))  # odd count: a partial word
     assert draw.dtype == np.uint16 and draw.shape == (401, 301)
-    np.testing.assert_array_equal(draw, _uniform_u16(np.random.default_rng(7), (401, 301)))
+    np.testing.assert_array_equal(draw, uniform_u16(np.random.default_rng(7), (401, 301)))
     flat = draw.ravel()[: (draw.size // 4) * 4].astype(float)
     for lane in range(4):  # each word position: mean 32767.5, sd 18918.6
         x = flat[lane::4]  # 30k samples: the mean is known to +-109 (1 sigma)
