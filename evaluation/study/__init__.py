@@ -1,0 +1,1 @@
+"""Studies: many independent tracking trials, aggregated with confidence intervals."""
