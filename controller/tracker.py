@@ -39,7 +39,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controller.errors import ControllerSettingsError
-from controller.estimator import MODELS, BallEstimator, MeasurementNoise
+from controller.estimator import MODELS, MeasurementNoise, make_estimator
 from controller.servo import CartesianLimits, ServoLaw, joint_reference
 from delta.camera import BALL_RADIUS
 from delta.errors import CameraModelError, RobotenisError
@@ -233,6 +233,13 @@ class VisualTracker:
         ``controller.vision.measure_ball``. It may raise a
         :class:`~delta.errors.RobotenisError` or return a result whose ``ok``
         attribute is false to say "no ball".
+    motion_params : DeltaParams, optional
+        **Ablation only** (the "split" study): map the planned Cartesian
+        motion to joints through this set instead of ``params``, while the
+        estimate's camera->robot transform keeps ``params``. The plan's
+        increments since the last frame go through it, anchored at
+        ``fk(motion_params, q_k)``, so the two sets' different absolute frames
+        cause no jump. ``None`` (the faithful, consistent controller): ``params``.
     """
 
     def __init__(
@@ -241,15 +248,18 @@ class VisualTracker:
         params: DeltaParams,
         settings: TrackerSettings | None = None,
         measure: MeasureFn | None = None,
+        motion_params: DeltaParams | None = None,
     ) -> None:
         self.robot = robot
         self.params = params
+        self.motion_params = motion_params
+        self._anchor: tuple[np.ndarray, np.ndarray] | None = None  # (q_k, fk(params, q_k)) for the split
         self.settings = settings or TrackerSettings()
         s = self.settings
         self.measure = measure or _default_measure()
         self.law = ServoLaw(s.gain, s.distance)
         self.limits = s.limits
-        self.estimator = BallEstimator(s.estimator_model, accel_psd=s.accel_psd, jerk_psd=s.jerk_psd)
+        self.estimator = make_estimator(s.estimator_model, accel_psd=s.accel_psd, jerk_psd=s.jerk_psd)
         self.T = float(robot.frame_period)
         self.R = np.asarray(robot.mount.R_robot_cam, dtype=float)
         self.offset = np.asarray(robot.mount.offset, dtype=float)
@@ -329,6 +339,7 @@ class VisualTracker:
         t_k = float(frame.t)
         q_k = np.asarray(frame.q, dtype=float)
         P_model = fk(self.params, q_k)
+        self._anchor = (q_k, P_model)
         cam_k = P_model + self.offset
         c_meas = self._measure(frame)
         est = self._estimate(c_meas, t_k, cam_k)
@@ -450,7 +461,12 @@ class VisualTracker:
         t_now = float(self.robot.read_resolvers().t)
         P_now = self._ref(t_now)
         v_now = next((r.v for r in reversed(self._ramps) if r.t0 <= t_now + 1e-9), self._ramps[0].v)
-        q_ref, qd_ref = joint_reference(self.params, P_now, v_now)
+        if self.motion_params is None or self._anchor is None:
+            q_ref, qd_ref = joint_reference(self.params, P_now, v_now)
+        else:
+            q_k, P_model_k = self._anchor
+            P_motion = fk(self.motion_params, q_k) + (P_now - P_model_k)
+            q_ref, qd_ref = joint_reference(self.motion_params, P_motion, v_now)
         self.robot.command_joints(q_ref, qd_ref)
         return q_ref, qd_ref
 

@@ -18,7 +18,7 @@ measurement of a frame where the ball was not found).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +48,11 @@ class KeptImage:
     t: float
     image: np.ndarray
     window: tuple[int, int, int, int]  # u0, v0, width, height (px)
+
+
+def series(shape: tuple[int, ...] = (3,), dtype: type = float):
+    """A time-series field of :class:`TrialResult`: one value of ``shape`` per sample."""
+    return field(metadata={"series": (shape, dtype)})
 
 
 @dataclass
@@ -93,25 +98,25 @@ class TrialResult:
     windows : (N, 4) int — read-out window of frame k (u0, v0, width, height).
     """
 
-    t: np.ndarray
-    q: np.ndarray
-    q_ref: np.ndarray
-    ball_est_pos: np.ndarray
-    ball_est_vel: np.ndarray
-    ball_true_pos: np.ndarray
-    ball_true_vel: np.ndarray
-    platform_true: np.ndarray
-    platform_model: np.ndarray
-    ball_cam_meas: np.ndarray
-    feature_error: np.ndarray
-    error_vis: np.ndarray
-    error_true: np.ndarray
-    v_cmd: np.ndarray
-    nis: np.ndarray
-    lost: np.ndarray
-    stopped: np.ndarray
-    saturated: np.ndarray
-    windows: np.ndarray  # (N, 4) int: u0, v0, width, height of the read-out window
+    t: np.ndarray = series(())
+    q: np.ndarray = series()
+    q_ref: np.ndarray = series()
+    ball_est_pos: np.ndarray = series()
+    ball_est_vel: np.ndarray = series()
+    ball_true_pos: np.ndarray = series()
+    ball_true_vel: np.ndarray = series()
+    platform_true: np.ndarray = series()
+    platform_model: np.ndarray = series()
+    ball_cam_meas: np.ndarray = series()
+    feature_error: np.ndarray = series()
+    error_vis: np.ndarray = series()
+    error_true: np.ndarray = series()
+    v_cmd: np.ndarray = series()
+    nis: np.ndarray = series(())
+    lost: np.ndarray = series((), bool)
+    stopped: np.ndarray = series((), bool)
+    saturated: np.ndarray = series((), bool)
+    windows: np.ndarray = series((4,), int)
     # metrics
     tip: float = float("nan")
     tip_true: float = float("nan")
@@ -213,6 +218,7 @@ def run_trial(
     world_config: WorldConfig | None = None,
     measure=None,
     on_step=None,
+    motion_params: DeltaParams | None = None,
 ) -> TrialResult:
     """Run one tracking trial on the simulator.
 
@@ -245,6 +251,10 @@ def run_trial(
         Replaces ``controller.vision.measure_ball`` (tests).
     on_step : callable, optional
         ``on_step(k, step, truth)`` after each cycle (progress, live logging).
+    motion_params : DeltaParams, optional
+        **Ablation only**: the joint mapping through this set instead of
+        ``params`` (see :class:`controller.tracker.VisualTracker`); ``None``
+        or ``params`` itself is the faithful, consistent controller.
 
     Raises
     ------
@@ -256,22 +266,18 @@ def run_trial(
     if not (math.isfinite(duration) and duration > 0):
         raise SimError(f"duration must be a positive number of seconds, got {duration!r}")
     traj = resolve_trajectory(trajectory, seed)
-    base = world_config or WorldConfig()
-    base = WorldConfig(**{**base.__dict__, "params": robot})
-    home = start_pose(robot, traj.position(0.0), base, settings.distance)
-    config = WorldConfig(**{**base.__dict__, "home": home})
     n = round(duration / CAMERA_PERIOD)
-    rows: dict[str, list] = {k: [] for k in (
-        "t", "q", "q_ref", "ball_est_pos", "ball_est_vel", "ball_true_pos", "ball_true_vel",
-        "platform_true", "platform_model", "ball_cam_meas", "feature_error", "error_vis",
-        "error_true", "v_cmd", "nis", "lost", "stopped", "saturated", "windows")}
+    config = _trial_world(robot, traj, settings, world_config)
+    recorder = _SeriesRecorder()
     images: list[KeptImage] = []
     failure = ""
     desired = np.array([0.0, 0.0, settings.distance])
     with World(config, seed=seed) as world:
         world.set_ball(traj, check_standoff=settings.distance)
         keeper = _FrameKeeper(world.robot)
-        tracker = VisualTracker(keeper, params, settings, measure=measure)
+        split = motion_params if motion_params is not None and motion_params is not params \
+            and not motion_params.allclose(params, atol=0.0) else None
+        tracker = VisualTracker(keeper, params, settings, measure=measure, motion_params=split)
         truth = world.truth
         for k in range(n):
             try:
@@ -279,49 +285,62 @@ def run_trial(
             except (SimError, UnreachablePoseError) as exc:
                 failure = f"t = {world.t:.3f} s: {exc}"
                 break
-            R_wc, c_wc = truth.camera_pose()
-            ball = truth.ball_position()
-            rows["t"].append(st.t)
-            rows["q"].append(st.q)
-            rows["q_ref"].append(st.q_ref)
-            rows["ball_est_pos"].append(st.ball_pos)
-            rows["ball_est_vel"].append(st.ball_vel)
-            rows["ball_true_pos"].append(ball)
-            rows["ball_true_vel"].append(truth.ball_velocity())
-            rows["platform_true"].append(truth.platform_position())
-            rows["platform_model"].append(st.platform_model)
-            rows["ball_cam_meas"].append(st.ball_cam_meas)
-            rows["feature_error"].append(st.feature_error)
-            rows["error_vis"].append(st.error_vis)
-            rows["error_true"].append(R_wc.T @ (ball - c_wc) - desired)
-            rows["v_cmd"].append(st.v_cmd)
-            rows["nis"].append(st.nis)
-            rows["lost"].append(st.lost)
-            rows["stopped"].append(st.stopped)
-            rows["saturated"].append(st.saturated)
-            w = st.window
-            rows["windows"].append((w.u0, w.v0, w.width, w.height))
+            recorder.add(_sample(st, truth, desired))
             if keep_images_every and k % keep_images_every == 0 and keeper.last is not None:
+                w = st.window
                 images.append(KeptImage(st.index, st.t, keeper.last.image.copy(),
                                         (w.u0, w.v0, w.width, w.height)))
             if on_step is not None:
                 on_step(k, st, truth)
         lost_frames = tracker.lost_frames
-    arrays = {}
-    for key, vals in rows.items():
-        if key in ("lost", "stopped", "saturated"):
-            arrays[key] = np.array(vals, dtype=bool).reshape(-1)
-        elif key in ("t", "nis"):
-            arrays[key] = np.array(vals, dtype=float).reshape(-1)
-        elif key == "windows":
-            arrays[key] = np.array(vals, dtype=int).reshape(-1, 4)
-        else:
-            arrays[key] = np.array(vals, dtype=float).reshape(-1, 3)
-    result = TrialResult(**arrays, settle_time=settle_time, trajectory=traj.name, seed=seed,
+    result = TrialResult(**recorder.arrays(), settle_time=settle_time, trajectory=traj.name, seed=seed,
                          params_label=params_label, settings=settings, images=images,
                          lost_frames=int(lost_frames), failure=failure)
     score(result)
     return result
+
+
+#: The names of :class:`TrialResult`'s time series, in field order.
+SERIES = tuple(f.name for f in fields(TrialResult) if "series" in f.metadata)
+
+
+def _trial_world(robot: DeltaParams, traj: Trajectory, settings: TrackerSettings,
+                 world_config: WorldConfig | None) -> WorldConfig:
+    """The world of a trial: ``world_config`` with the as-built robot, started above the ball."""
+    base = world_config or WorldConfig()
+    base = WorldConfig(**{**base.__dict__, "params": robot})
+    home = start_pose(robot, traj.position(0.0), base, settings.distance)
+    return WorldConfig(**{**base.__dict__, "home": home})
+
+
+def _sample(st: TrackStep, truth, desired: np.ndarray) -> dict:
+    """One sample of every series: what the controller saw and did, and the truth at that time."""
+    R_wc, c_wc = truth.camera_pose()
+    ball = truth.ball_position()
+    w = st.window
+    return {"t": st.t, "q": st.q, "q_ref": st.q_ref, "ball_est_pos": st.ball_pos,
+            "ball_est_vel": st.ball_vel, "ball_true_pos": ball, "ball_true_vel": truth.ball_velocity(),
+            "platform_true": truth.platform_position(), "platform_model": st.platform_model,
+            "ball_cam_meas": st.ball_cam_meas, "feature_error": st.feature_error,
+            "error_vis": st.error_vis, "error_true": R_wc.T @ (ball - c_wc) - desired, "v_cmd": st.v_cmd,
+            "nis": st.nis, "lost": st.lost, "stopped": st.stopped, "saturated": st.saturated,
+            "windows": (w.u0, w.v0, w.width, w.height)}
+
+
+class _SeriesRecorder:
+    """Samples appended per cycle, turned into the (N, ...) arrays of :data:`SERIES`."""
+
+    def __init__(self) -> None:
+        self._rows: dict[str, list] = {name: [] for name in SERIES}
+
+    def add(self, sample: dict) -> None:
+        for name, rows in self._rows.items():
+            rows.append(sample[name])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        specs = {f.name: f.metadata["series"] for f in fields(TrialResult) if "series" in f.metadata}
+        return {name: np.array(rows, dtype=specs[name][1]).reshape(-1, *specs[name][0])
+                for name, rows in self._rows.items()}
 
 
 def score(result: TrialResult) -> TrialResult:

@@ -211,7 +211,7 @@ def _validate(d: StudyDefinition) -> None:
         raise StudyDefinitionError("name must be a non-empty string")
     if not _is_int(d.trials) or not 1 <= d.trials <= MAX_TRIALS:
         raise StudyDefinitionError(f"trials must be an integer in [1, {MAX_TRIALS}], got {d.trials!r}")
-    for key, value, lo, hi in (("duration", d.duration, 0.0, MAX_DURATION), ("settle", d.settle, 0.0, None)):
+    for key, value in (("duration", d.duration), ("settle", d.settle)):
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
             raise StudyDefinitionError(f"{key} must be a finite number of seconds, got {value!r}")
     if not 0 <= d.settle < d.duration <= MAX_DURATION or d.duration - d.settle < 1.0:

@@ -221,11 +221,13 @@ def study_markdown(study: dict) -> str:
     ip = pp["improvement_pct"]
     lines += ["", "## The paper's protocol, simulated", "",
               "One unpaired trial per parameter set and trajectory, on independently drawn motions "
-              f"({pp['n_draws']} draws from the trials above): improvement {ip['mean']:+.2f} % ± {ip['std']:.2f} "
+              f"({pp['n_draws']} draws from the trials above): improvement {ip['mean']:+.2f} % "
+              f"± {ip['std']:.2f} "
               f"(5-95 %: {ip['p05']:+.2f} … {ip['p95']:+.2f} %); P(>= {pp['threshold_pct']:g} %) = "
               f"{pp['p_ge_19_5']:.4f}.", ""]
     if study["calibrations"]:
-        lines += ["## Calibrations", "", "| robot | max abs error | held-out RMS calibrated (mm) |", "|---|---|---|"]
+        lines += ["## Calibrations", "", "| robot | max abs error | held-out RMS calibrated (mm) |",
+                  "|---|---|---|"]
         for label, c in study["calibrations"].items():
             err = ", ".join(f"{k} {v:.4f}" for k, v in (c.get("max_abs_error") or {}).items()
                             if not isinstance(v, list))
@@ -235,7 +237,8 @@ def study_markdown(study: dict) -> str:
     tp = study["throughput"]
     lines += ["## Throughput", "",
               f"{tp['median_sim_s_per_cpu_s']:.2f} simulated s per CPU s per trial (median; full rendering "
-              f"and vision); {study['run']['trials_run']} trials in {study['run']['trials_wall_s']:.1f} s wall on "
+              f"and vision); {study['run']['trials_run']} trials in {study['run']['trials_wall_s']:.1f} s "
+              "wall on "
               f"{study['run']['workers']} {study['run']['engine']} workers.", ""]
     return "\n".join(lines)
 
@@ -304,7 +307,8 @@ def _plot_protocol(study: dict, out: Path, plt) -> Path:
     fig, ax = plt.subplots(figsize=(7, 4))
     edges = np.asarray(pp["histogram"]["edges"])
     counts = np.asarray(pp["histogram"]["counts"])
-    ax.stairs(counts / max(1, counts.sum()), edges, fill=True, alpha=0.6, label="one trial per set (simulated)")
+    ax.stairs(counts / max(1, counts.sum()), edges, fill=True, alpha=0.6,
+              label="one trial per set (simulated)")
     paired = study["aggregate"]["improvement_pct"]
     ax.axvspan(*paired["ci95"], color="tab:green", alpha=0.3, label="paired, 95 % CI")
     ax.axvline(PAPER_IMPROVEMENT, color="tab:red", ls="--", label=f"paper: {PAPER_IMPROVEMENT} %")

@@ -206,7 +206,8 @@ def _motions(d: StudyDefinition, robots: dict[str, DeltaParams]) -> dict[tuple[i
     return out
 
 
-def set_params(name: str, robot: DeltaParams, calibrated: DeltaParams | None) -> tuple[DeltaParams, DeltaParams]:
+def set_params(name: str, robot: DeltaParams,
+               calibrated: DeltaParams | None) -> tuple[DeltaParams, DeltaParams]:
     """(estimate's set, motion set) for a params-set name, ``ESTIMATE/MOTION`` included."""
     pick = {"nominal": DeltaParams.nominal(), "as_built": robot, "calibrated": calibrated}
     parts = name.split("/")

@@ -46,7 +46,7 @@ class TrialStore:
             try:
                 rec = json.loads(line)
                 index, digest = int(rec["index"]), str(rec["hash"])
-                rec["metrics"]  # noqa: B018 - a record without metrics is damaged
+                rec["metrics"]
             except (ValueError, KeyError, TypeError):
                 if n == len(lines):  # torn by an interruption: that trial simply runs again
                     break
