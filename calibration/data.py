@@ -24,10 +24,13 @@ from pathlib import Path
 import numpy as np
 
 from calibration.errors import CalibrationDataError
-from delta.jsonio import load_json_file
+from delta.jsonio import check_keys, load_json_file
 
 FORMAT = "robotenis-calibration-data"
 VERSION = 1
+#: The keys of a data file and of each of its poses (see :meth:`CalibrationData.as_dict`).
+FILE_KEYS = ("format", "version", "units", "R_robot_cam", "reference", "poses", "skipped", "meta")
+POSE_KEYS = ("q", "q_std", "c", "c_cov", "n_images")
 
 
 @dataclass(frozen=True)
@@ -173,11 +176,15 @@ class CalibrationData:
         if d.get("version") != VERSION:
             raise CalibrationDataError(f"unsupported data file version {d.get('version')!r} "
                                        f"(this program reads version {VERSION})")
+        check_keys(d, FILE_KEYS, CalibrationDataError, "a calibration data file")
         try:
             poses = d["poses"]
             if not isinstance(poses, list) or not poses:
                 raise CalibrationDataError("'poses' must be a non-empty list")
-            arrays = {key: [p[key] for p in poses] for key in ("q", "q_std", "c", "c_cov", "n_images")}
+            for k, p in enumerate(poses):
+                if isinstance(p, dict):
+                    check_keys(p, POSE_KEYS, CalibrationDataError, f"pose {k}")
+            arrays = {key: [p[key] for p in poses] for key in POSE_KEYS}
             n_img = np.asarray(arrays.pop("n_images"))
             if n_img.dtype.kind == "f" and np.all(n_img == np.round(n_img)):
                 n_img = n_img.astype(int)

@@ -18,7 +18,6 @@ cubic spline (continuous velocity and acceleration).
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from delta.csvio import read_csv
 from delta.params import DeltaParams
 from delta.workspace import reachable
 from sim.errors import TrajectoryError, UnreachableTrajectoryError
@@ -41,6 +41,9 @@ DEFAULT_DURATION = 60.0
 DEFAULT_MAX_SPEED = 1.0
 CSV_COLUMNS = ("t", "x", "y", "z")
 MIN_CSV_ROWS = 4
+#: Largest |value| in a trajectory file (s or m): far beyond any robot or trial,
+#: small enough that the spline's arithmetic cannot overflow.
+MAX_CSV_VALUE = 1e6
 
 
 @dataclass(frozen=True)
@@ -219,22 +222,21 @@ def from_csv(path: str | Path) -> Trajectory:
         Naming the file, row (1-based, counting the header as row 1) and
         column of the first problem: a missing column, a value that is not a
         number or not finite, time not strictly increasing, fewer than
-        :data:`MIN_CSV_ROWS` rows.
+        :data:`MIN_CSV_ROWS` rows; or a file that is too large, not UTF-8 or
+        not CSV (see :mod:`delta.csvio`).
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise TrajectoryError(f"cannot read trajectory file {path}: {exc.strerror}") from None
-    reader = csv.DictReader(text.splitlines())
-    header = [h.strip() for h in (reader.fieldnames or [])]
+    header, table = read_csv(path, TrajectoryError, "trajectory file")
     missing = [c for c in CSV_COLUMNS if c not in header]
     if missing:
         raise TrajectoryError(f"{path}: missing column(s) {missing}; the header must contain "
-                              f"{','.join(CSV_COLUMNS)} (s, m), found {header}")
-    reader.fieldnames = header
+                              f"{','.join(CSV_COLUMNS)} (s, m), found {header[:10]}")
+    columns = [header.index(c) for c in CSV_COLUMNS]
     rows = []
-    for row_no, row in enumerate(reader, start=2):
+    for row_no, cells in enumerate(table, start=2):
+        if not cells:
+            continue  # a blank line, as csv.DictReader skipped them
+        row = {col: (cells[j] if j < len(cells) else None) for col, j in zip(CSV_COLUMNS, columns)}
         values = []
         for col in CSV_COLUMNS:
             raw = row.get(col)
@@ -246,6 +248,9 @@ def from_csv(path: str | Path) -> Trajectory:
             if not math.isfinite(v):
                 raise TrajectoryError(f"{path}: row {row_no}, column {col!r}: value {raw!r} is "
                                       "not finite (NaN/inf); fix or drop the row")
+            if abs(v) > MAX_CSV_VALUE:
+                raise TrajectoryError(f"{path}: row {row_no}, column {col!r}: |{raw}| exceeds "
+                                      f"{MAX_CSV_VALUE:g} (s or m); values are in seconds and metres")
             values.append(v)
         if rows and values[0] <= rows[-1][0]:
             raise TrajectoryError(f"{path}: row {row_no}, column 't': time {values[0]!r} s does not "
