@@ -37,6 +37,13 @@ PAPER_FREE_FIELDS = ("a", "b", "h", "theta0")
 _MAX_LENGTH = 10.0
 #: A home offset beyond this is not an offset but a different robot.
 _MAX_THETA0 = math.radians(45.0)
+#: Shorter links (m) are collapsed legs, not a robot: the kinematics divide by them.
+_MIN_LENGTH = 1e-3
+#: Legs closer than this (rad) around the base make the Jacobian singular
+#: everywhere (coincident legs, e.g. ``phi = [0, 0, 0]``).
+_MIN_LEG_SEPARATION = math.radians(10.0)
+#: ``|phi|`` beyond one turn is an angle given in degrees.
+_MAX_PHI = 2 * math.pi
 
 
 def _as_leg_array(name: str, value: object) -> np.ndarray:
@@ -69,10 +76,10 @@ class DeltaParams:
         for name in LENGTH_FIELDS:
             value = getattr(self, name)
             for i, v in enumerate(value):
-                if not 0.0 < v < _MAX_LENGTH:
+                if not _MIN_LENGTH <= v < _MAX_LENGTH:
                     raise InvalidParamsError(
-                        f"{name}[{i}] = {float(v)!r} m must lie in (0, {_MAX_LENGTH}) m "
-                        "(lengths are in metres, not millimetres)"
+                        f"{name}[{i}] = {float(v)!r} m must lie in [{_MIN_LENGTH}, {_MAX_LENGTH}) m "
+                        "(lengths are in metres, not millimetres; a shorter link is a collapsed leg)"
                     )
         for i, v in enumerate(self.theta0):
             if abs(v) > _MAX_THETA0:
@@ -80,6 +87,7 @@ class DeltaParams:
                     f"theta0[{i}] = {float(v)!r} rad exceeds the limit ±{_MAX_THETA0:.4f} rad "
                     "(angles are in radians, not degrees)"
                 )
+        _check_geometry(self)
         # At zero arm angle the elbow is H + a from the axis and the platform
         # joint h from the centre: the forearm must bridge that gap.
         gap = np.abs(self.H + self.a - self.h)
@@ -197,6 +205,30 @@ class DeltaParams:
             )
         per_leg = vector.reshape(3, len(free))
         return self.replace(**{n: per_leg[:, j] for j, n in enumerate(free)})
+
+
+def _check_geometry(p: DeltaParams) -> None:
+    """Refuse geometry that is no parallel robot: degenerate legs or base."""
+    for i, v in enumerate(p.phi):
+        if abs(v) > _MAX_PHI:
+            raise InvalidParamsError(f"phi[{i}] = {float(v)!r} rad exceeds one turn (±{_MAX_PHI:.4f} rad); "
+                                     "angles are in radians, not degrees")
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        sep = abs(math.remainder(float(p.phi[i] - p.phi[j]), 2 * math.pi))
+        if sep < _MIN_LEG_SEPARATION:
+            raise InvalidParamsError(
+                f"legs {i} and {j} are {math.degrees(sep):.3g} deg apart (phi = {p.phi.tolist()} rad); "
+                f"legs must be at least {math.degrees(_MIN_LEG_SEPARATION):g} deg apart around the base"
+            )
+    # H and h enter the kinematics only as H - h (the platform joint circle
+    # shrunk onto the base): at H - h <= 0 the three spheres can coincide.
+    for i in range(3):
+        r = float(p.H[i] - p.h[i])
+        if r < _MIN_LENGTH:
+            raise InvalidParamsError(
+                f"H[{i}] - h[{i}] = {r:.6g} m must be at least {_MIN_LENGTH} m (the base radius must "
+                "exceed the platform radius)"
+            )
 
 
 def _check_free(free: Sequence[str]) -> None:
