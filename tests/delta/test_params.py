@@ -33,7 +33,7 @@ def test_fields_are_read_only():
         # Degenerate geometry (issue 12): collapsed legs, coincident legs, H - h <= 0.
         ({"a": [0.5, 1e-9, 0.5]}, r"a\[1\] = 1e-09 m must lie in .*collapsed leg"),
         ({"phi": [0.0, 0.0, 0.0]}, r"legs 0 and 1 are 0 deg apart"),
-        ({"phi": [-3.1, 0.0, 3.1]}, r"legs 0 and 2 are 4.78 deg apart"),  # across the +-pi wrap
+        ({"phi": [-3.1, 0.0, 3.1]}, r"legs 0 and 2 are 4.77 deg apart"),  # across the +-pi wrap
         ({"phi": [0.0, 120.0, 240.0]}, r"phi\[1\] = 120.0 rad exceeds one turn.*not degrees"),
         ({"h": [0.05, 0.21, 0.05]}, r"H\[1\] - h\[1\] = 0 m must be at least 0.001 m"),
         ({"b": [1.0, 1.0, 1000.0]}, r"b\[2\] = 1000.0 m must lie in"),
