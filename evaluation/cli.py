@@ -2,7 +2,9 @@
 
 Each subcommand lives in its own module under :mod:`evaluation.commands`.
 Errors the packages raise on purpose (:class:`delta.RobotenisError`) become one
-line on stderr and exit code 2, never a traceback.
+line on stderr and exit code 2, never a traceback. Ctrl-C, SIGTERM and SIGHUP
+end a command the same way: cleanup runs (staging directories removed, pool
+workers terminated), one line on stderr, exit code 130 or 128 + the signal.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import sys
 from importlib.metadata import PackageNotFoundError, version
 
 from delta.errors import RobotenisError
+from evaluation.signals import Terminated, terminate_like_interrupt
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = ("reproduce", "kinematics", "check-sim", "bench", "calibrate", "track")
@@ -55,10 +58,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
-        return int(args.func(args) or 0)
+        with terminate_like_interrupt():
+            return int(args.func(args) or 0)
     except RobotenisError as exc:
         print(f"robotenis {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except Terminated as exc:
+        print(f"robotenis {args.command}: terminated ({exc.name})", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print(f"robotenis {args.command}: interrupted", file=sys.stderr)
         return 130

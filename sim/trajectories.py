@@ -236,7 +236,8 @@ def from_csv(path: str | Path) -> Trajectory:
     for row_no, cells in enumerate(table, start=2):
         if not cells:
             continue  # a blank line, as csv.DictReader skipped them
-        row = {col: (cells[j] if j < len(cells) else None) for col, j in zip(CSV_COLUMNS, columns)}
+        row = {col: (cells[j] if j < len(cells) else None)
+               for col, j in zip(CSV_COLUMNS, columns, strict=True)}
         values = []
         for col in CSV_COLUMNS:
             raw = row.get(col)

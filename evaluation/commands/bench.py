@@ -6,7 +6,9 @@ import argparse
 import json
 from pathlib import Path
 
-from evaluation.commands.common import positive_int, write_json
+from evaluation.commands.common import OutputDir, add_force_option, int_in_range, write_json
+
+OUTPUTS = ("bench.json",)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -18,21 +20,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "per frame; medians of --repeat runs on one core (see evaluation.bench). Figures are "
         "noisy on a shared machine: the JSON records the load average.",
     )
-    p.add_argument("--repeat", type=positive_int, default=3, metavar="N", help="runs per figure (default 3)")
-    p.add_argument("--window", type=int, default=96, metavar="PX",
-                   help="window size for the window-mode loop (default 96)")
+    p.add_argument("--repeat", type=int_in_range(1, 100, "runs per figure"), default=3, metavar="N",
+                   help="runs per figure, 1-100 (default 3)")
+    p.add_argument("--window", type=int_in_range(16, 480, "pixels; the sensor is 480 px high"),
+                   default=96, metavar="PX", help="window size for the window-mode loop, 16-480 (default 96)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.add_argument("--out", type=Path, metavar="DIR", help="also write DIR/bench.json")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from evaluation.bench import run as bench
 
+    out = None if args.out is None else OutputDir(args.out, OUTPUTS, args.force, "bench")  # check first
     result = bench(repeat=args.repeat, window_size=args.window)
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        write_json(args.out / "bench.json", result)
+    if out is not None:
+        with out as stage:
+            write_json(stage / "bench.json", result)
     if args.json:
         print(json.dumps(result, indent=2))
     else:

@@ -9,12 +9,16 @@ from pathlib import Path
 import numpy as np
 
 from evaluation.commands.common import (
+    OutputDir,
+    add_force_option,
     add_robot_option,
     add_seed_option,
-    int_at_least,
+    int_in_range,
     load_params,
     write_json,
 )
+
+OUTPUTS = ("check_sim.json",)
 
 #: Rows of the text report: key, label, unit scale, unit.
 _ROWS = (
@@ -44,12 +48,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     add_robot_option(p)
     add_seed_option(p)
-    p.add_argument("--poses", type=int_at_least(50, "the check needs at least 50 static poses"),
+    p.add_argument("--poses", type=int_in_range(50, 5000, "at least 50 static poses for the check; "
+                                                          "5000 take about a minute"),
                    default=50, metavar="N",
-                   help="static poses (default 50, at least 50)")
+                   help="static poses, 50-5000 (default 50)")
     p.add_argument("--no-ball", action="store_true", help="skip the rendered-ball check")
     p.add_argument("--json", action="store_true", help="print JSON (SI units) instead of text")
     p.add_argument("--out", type=Path, metavar="DIR", help="also write DIR/check_sim.json")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
@@ -57,13 +63,14 @@ def run(args: argparse.Namespace) -> int:
     from sim.check import THRESHOLDS, run_all
 
     params = load_params(args.robot)
+    out = None if args.out is None else OutputDir(args.out, OUTPUTS, args.force, "check-sim")  # check first
     result = run_all(params, np.random.default_rng(args.seed), n_poses=args.poses,
                      ball=not args.no_ball)
     result["robot"] = args.robot
     result["seed"] = args.seed
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        write_json(args.out / "check_sim.json", result)
+    if out is not None:
+        with out as stage:
+            write_json(stage / "check_sim.json", result)
     if args.json:
         print(json.dumps(result, indent=2))
     else:

@@ -9,6 +9,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 from delta import DeltaParams
+from evaluation.outputs import OutputDir, OutputDirError, ensure_output_dir
+
+__all__ = ["OutputDir", "OutputDirError", "ensure_output_dir"]  # re-exported for the commands
+
+#: Largest seed accepted: numpy seeds are unsigned, and 2**63 - 1 fits every integer type.
+MAX_SEED = 2**63 - 1
 
 
 def add_robot_option(parser: argparse.ArgumentParser) -> None:
@@ -22,7 +28,13 @@ def add_robot_option(parser: argparse.ArgumentParser) -> None:
 
 
 def add_seed_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    parser.add_argument("--seed", type=seed_int, default=0,
+                        help=f"random seed, an integer in [0, {MAX_SEED}] (default: 0)")
+
+
+def add_force_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--force", action="store_true",
+                        help="write into --out even when it holds files of other commands or runs")
 
 
 def load_params(spec: str) -> DeltaParams:
@@ -50,24 +62,52 @@ def finite_float(text: str) -> float:
     return value
 
 
-def int_at_least(minimum: int, why: str = "") -> Callable[[str], int]:
-    """argparse type factory: an integer >= ``minimum`` (``why`` explains the bound)."""
+def _int(text: str) -> int:
+    # int() accepts 4300 digits; nothing here needs more than 20 (and the limit
+    # keeps the message short).
+    if len(text.strip()) > 20:
+        raise argparse.ArgumentTypeError(f"not an integer of at most 20 digits: {text[:24]!r}...")
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+
+
+def int_in_range(lo: int, hi: int, why: str = "") -> Callable[[str], int]:
+    """argparse type factory: an integer in ``[lo, hi]`` (``why`` explains the bounds)."""
 
     def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-        if value < minimum:
+        value = _int(text)
+        if not lo <= value <= hi:
             reason = f" ({why})" if why else ""
-            raise argparse.ArgumentTypeError(f"must be >= {minimum}{reason}, got {value}")
+            raise argparse.ArgumentTypeError(f"must be in [{lo}, {hi}]{reason}, got {value}")
         return value
 
     return parse
 
 
-#: argparse type: an integer >= 1.
+def int_at_least(minimum: int, why: str = "", maximum: int = 10**9) -> Callable[[str], int]:
+    """argparse type factory: an integer >= ``minimum`` (and <= ``maximum``)."""
+    return int_in_range(minimum, maximum, why)
+
+
+#: argparse type: an integer >= 1 (at most 10**9: no count here is larger).
 positive_int = int_at_least(1)
+#: argparse type: a seed, an integer in [0, MAX_SEED].
+seed_int = int_in_range(0, MAX_SEED, "seeds are non-negative integers")
+
+
+def float_in_range(lo: float, hi: float, why: str = "") -> Callable[[str], float]:
+    """argparse type factory: a finite float in ``[lo, hi]``."""
+
+    def parse(text: str) -> float:
+        value = finite_float(text)
+        if not lo <= value <= hi:
+            reason = f" ({why})" if why else ""
+            raise argparse.ArgumentTypeError(f"must be in [{lo:g}, {hi:g}]{reason}, got {text!r}")
+        return value
+
+    return parse
 
 
 def positive_float(text: str) -> float:

@@ -9,7 +9,13 @@ import numpy as np
 
 from delta.kinematics import fk, ik, jacobian
 from delta.workspace import singularity_distance
-from evaluation.commands.common import finite_float, load_params
+from evaluation.commands.common import float_in_range, load_params
+
+#: |coordinate| bound (mm): 10 m, the largest link the parameter files allow; any
+#: point beyond is unreachable, and the bound keeps the arithmetic from overflowing.
+MAX_POINT_MM = 1e4
+#: |resolver angle| bound (deg): one turn.
+MAX_Q_DEG = 360.0
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -27,10 +33,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="parameter set: a JSON file or a built-in set (default: nominal)",
     )
     what = p.add_mutually_exclusive_group()
-    what.add_argument("--q", nargs=3, type=finite_float, metavar=("Q1", "Q2", "Q3"),
-                      help="resolver readings (deg); default 0 0 0")
-    what.add_argument("--point", nargs=3, type=finite_float, metavar=("X", "Y", "Z"),
-                      help="platform centre in the robot frame (mm, z down)")
+    what.add_argument("--q", nargs=3, type=float_in_range(-MAX_Q_DEG, MAX_Q_DEG, "degrees, one turn"),
+                      metavar=("Q1", "Q2", "Q3"), help="resolver readings (deg); default 0 0 0")
+    what.add_argument("--point", nargs=3, type=float_in_range(-MAX_POINT_MM, MAX_POINT_MM, "mm, 10 m"),
+                      metavar=("X", "Y", "Z"), help="platform centre in the robot frame (mm, z down)")
     p.add_argument("--json", action="store_true", help="print JSON (SI units) instead of text")
     p.set_defaults(func=run)
 

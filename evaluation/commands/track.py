@@ -14,8 +14,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -23,7 +21,21 @@ import numpy as np
 
 from delta.camera import CAMERA_PERIOD
 from delta.errors import RobotenisError
-from evaluation.commands.common import finite_float, load_params, positive_float, write_json
+from evaluation.commands.common import (
+    OutputDir,
+    add_force_option,
+    add_seed_option,
+    finite_float,
+    float_in_range,
+    int_in_range,
+    load_params,
+    write_json,
+)
+
+OUTPUTS = ("track.json", "track_series.npz")
+#: Longest trial (simulated s): 72 000 frames, ~10 min of CPU; the series of a
+#: longer one would also take hundreds of MB.
+MAX_DURATION = 600.0
 
 
 class TrackCommandError(RobotenisError):
@@ -49,15 +61,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--trajectory", default="circle", metavar="NAME|FILE.csv",
                    help="built-in trajectory (line, circle, figure-eight, smooth-random, ping-pong) "
                         "or a CSV file t,x,y,z (s, m, robot frame) (default: circle)")
-    p.add_argument("--duration", type=positive_float, default=10.0, metavar="S",
-                   help="simulated seconds (default: 10)")
+    p.add_argument("--duration", type=float_in_range(CAMERA_PERIOD, MAX_DURATION, "simulated seconds"),
+                   default=10.0, metavar="S",
+                   help=f"simulated seconds, at most {MAX_DURATION:g} (default: 10)")
     p.add_argument("--settle", type=finite_float, default=1.0, metavar="S",
                    help="initial transient left out of the metrics (s, default: 1)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
-    p.add_argument("--gain", type=positive_float, default=d.gain,
-                   help=f"visual-loop gain lambda (1/s, default: {d.gain:g})")
-    p.add_argument("--latency", type=int, default=d.latency_periods, metavar="PERIODS",
-                   help=f"capture-to-actuation latency in camera periods (default: {d.latency_periods})")
+    add_seed_option(p)
+    p.add_argument("--gain", type=float_in_range(1e-3, 1e3, "1/s"), default=d.gain,
+                   help=f"visual-loop gain lambda (1/s, 0.001-1000, default: {d.gain:g})")
+    p.add_argument("--latency", type=int_in_range(0, 120, "camera periods; 120 is one second"),
+                   default=d.latency_periods, metavar="PERIODS",
+                   help="capture-to-actuation latency in camera periods, 0-120 "
+                        f"(default: {d.latency_periods})")
     p.add_argument("--estimator", choices=("ca", "cv"), default=d.estimator_model,
                    help=f"Kalman model: constant acceleration or velocity (default: {d.estimator_model})")
     p.add_argument("--method", choices=("exact", "paper", "naive"), default=d.vision_method,
@@ -65,23 +80,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("results/track"), metavar="DIR",
                    help="output directory (default: results/track)")
     p.add_argument("--series", action="store_true", help="also write DIR/track_series.npz")
+    add_force_option(p)
     p.set_defaults(func=run)
-
-
-def _check_out_dir(out: Path) -> None:
-    """Create ``out`` and prove it writable before spending minutes on a trial."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out, prefix=".track-probe-"):
-            pass
-    except OSError as exc:
-        raise TrackCommandError(f"cannot write to output directory {out}: {exc.strerror or exc}; "
-                                "choose another --out") from None
 
 
 def run(args: argparse.Namespace) -> int:
     from controller.tracker import TrackerSettings
-    from evaluation.experiment import resolve_trajectory, run_trial
+    from evaluation.experiment import resolve_trajectory
 
     robot = load_params(args.robot)
     params = robot if args.params in ("as-built", "oracle") else load_params(args.params)
@@ -89,21 +94,31 @@ def run(args: argparse.Namespace) -> int:
         f"file:{Path(args.params).name}"
     if not 0 <= args.settle < args.duration:
         raise TrackCommandError(f"--settle {args.settle} s must lie in [0, --duration = {args.duration}) s")
-    if args.latency < 0:
-        raise TrackCommandError(f"--latency must be >= 0 camera periods, got {args.latency}")
     settings = TrackerSettings(gain=args.gain, latency_periods=args.latency,
                                estimator_model=args.estimator, vision_method=args.method)
     trajectory = resolve_trajectory(args.trajectory, args.seed)  # bad name/CSV: fail before any I/O
-    created = not args.out.exists()
-    _check_out_dir(args.out)
+    out = OutputDir(args.out, OUTPUTS, args.force, "track")  # checked before minutes of work
+    with out as stage:
+        result = _trial(args, robot, params, trajectory, settings, label, stage)
+    print(f"{result.trajectory}, controller params {label}, {args.duration:g} s (metrics after "
+          f"{args.settle:g} s):")
+    print(f"  TIP {_fmt(result.tip, '.4f')} (true {_fmt(result.tip_true, '.4f')}); error RMS "
+          f"{_fmt(result.error_rms_m * 1e3, '.3f')} mm, max {_fmt(result.error_max_m * 1e3, '.3f')} mm "
+          f"(true RMS {_fmt(result.error_true_rms_m * 1e3, '.3f')} mm, max "
+          f"{_fmt(result.error_true_max_m * 1e3, '.3f')} mm)")
+    print(f"  lost frames {result.lost_frames}, stable {result.stable}"
+          + (f", FAILED: {result.failure}" if result.failure else ""))
+    print(f"  wrote {args.out / 'track.json'}")
+    return 0
+
+
+def _trial(args, robot, params, trajectory, settings, label: str, stage: Path):
+    """Run the trial and write its files into ``stage``; the trial's result."""
+    from evaluation.experiment import run_trial
+
     t0 = time.perf_counter()
-    try:
-        result = run_trial(robot, params, trajectory, seed=args.seed, duration=args.duration,
-                           settings=settings, settle_time=args.settle, params_label=label)
-    except BaseException:
-        if created and not any(args.out.iterdir()):
-            args.out.rmdir()  # leave nothing behind that looks like a result
-        raise
+    result = run_trial(robot, params, trajectory, seed=args.seed, duration=args.duration,
+                       settings=settings, settle_time=args.settle, params_label=label)
     wall = time.perf_counter() - t0
     metrics = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                for k, v in result.metrics().items()}
@@ -128,24 +143,12 @@ def run(args: argparse.Namespace) -> int:
         "settings": _settings_dict(settings),
         "wall_s": wall,
     }
-    out_json = args.out / "track.json"
-    write_json(out_json, report)
+    write_json(stage / "track.json", report)
     if args.series:
-        tmp = args.out / ".track_series.tmp.npz"
         arrays = {f.name: getattr(result, f.name) for f in dataclasses.fields(result)
                   if isinstance(getattr(result, f.name), np.ndarray)}
-        np.savez_compressed(tmp, **arrays)
-        os.replace(tmp, args.out / "track_series.npz")
-    print(f"{result.trajectory}, controller params {label}, {args.duration:g} s (metrics after "
-          f"{args.settle:g} s):")
-    print(f"  TIP {_fmt(result.tip, '.4f')} (true {_fmt(result.tip_true, '.4f')}); error RMS "
-          f"{_fmt(result.error_rms_m * 1e3, '.3f')} mm, max {_fmt(result.error_max_m * 1e3, '.3f')} mm "
-          f"(true RMS {_fmt(result.error_true_rms_m * 1e3, '.3f')} mm, max "
-          f"{_fmt(result.error_true_max_m * 1e3, '.3f')} mm)")
-    print(f"  lost frames {result.lost_frames}, stable {result.stable}"
-          + (f", FAILED: {result.failure}" if result.failure else ""))
-    print(f"  wrote {out_json}")
-    return 0
+        np.savez_compressed(stage / "track_series.npz", **arrays)
+    return result
 
 
 def _fmt(v: float, spec: str) -> str:
