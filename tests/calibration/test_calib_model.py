@@ -59,6 +59,7 @@ def test_block_structure_and_H_minus_h():
     # Leg 1's rows do not depend on leg 2's or 3's parameters (eq. 7 zeros).
     assert np.all(J[:k, 6:18] == 0)
     for i in (1, 2, 3):
+        # Exact: the model writes dGamma/dh as the negation of dGamma/dH (one expression).
         np.testing.assert_array_equal(J[:, names.index(f"H{i}")], -J[:, names.index(f"h{i}")])
 
 

@@ -102,6 +102,8 @@ def test_rgb_and_grey_agree_and_dark_ball_works(noiseless):
     c = np.array(POSITIONS[2])
     grey = noiseless[POSITIONS[2]]
     rgb = np.repeat(grey[:, :, None], 3, axis=2)
+    # Exact: cvtColor of equal channels gives the same uint8 grey image (integer arithmetic),
+    # and from there one code path.
     np.testing.assert_array_equal(
         measure_ball(rgb, CAM, BALL_RADIUS).position, measure_ball(grey, CAM, BALL_RADIUS).position
     )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tolerances import assert_close_ulps
 
 from delta.camera import BALL_RADIUS, Camera, sphere_ellipse
 from delta.interfaces import Window
@@ -28,7 +29,9 @@ def test_window_is_the_crop_of_the_full_frame():
     win = Window.around(CAM, u, v, 80)
     full = ball_coverage(CAM, c)
     part = ball_coverage(CAM, c, window=win)
-    np.testing.assert_array_equal(part, full[win.v0 : win.v0 + 80, win.u0 : win.u0 + 80])
+    # A window vs the crop of the full frame: different array shapes through the same per-pixel
+    # formulas; 16 ulps of full coverage (1.0), ~4e-15.
+    assert_close_ulps(part, full[win.v0 : win.v0 + 80, win.u0 : win.u0 + 80], ulps=16)
 
 
 def test_noise_is_seeded_and_levels_are_right():

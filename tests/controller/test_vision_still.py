@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tolerances import assert_close_ulps
 
 from controller.vision import (
     BallMeasurement,
@@ -47,7 +48,9 @@ def test_identical_frames_give_the_single_frame_measurement(method):
     for r in measure_still([img] * 3, CAM, BALL_RADIUS, method=method, roi=win):
         assert isinstance(r, BallMeasurement)
         np.testing.assert_allclose(r.position, one.position, rtol=0, atol=2e-8)
-        np.testing.assert_array_equal(r.edge_points, one.edge_points)
+        # Batched vs single-frame arithmetic (another array layout): 64 ulps of the largest
+        # coordinate, ~1e-11 px.
+        assert_close_ulps(r.edge_points, one.edge_points, ulps=64)
         assert r.flags == one.flags
 
 
@@ -84,6 +87,8 @@ def test_stack_array_and_list_give_the_same_numbers():
     b = measure_still(np.stack(imgs), CAM, BALL_RADIUS, roi=win)
     rgb = measure_still([np.repeat(im[:, :, None], 3, axis=2) for im in imgs], CAM, BALL_RADIUS, roi=win)
     for x, y, z in zip(a, b, rgb, strict=True):
+        # Exact: the list, the stack and the RGB frames become the same uint8 grey stack
+        # (cvtColor of equal channels is exact integer arithmetic), then one code path.
         np.testing.assert_array_equal(x.position, y.position)
         np.testing.assert_array_equal(x.position, z.position)
 

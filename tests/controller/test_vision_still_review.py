@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tolerances import assert_close_ulps
 
 from calibration.capture import VisionMeasure
 from controller.vision import (
@@ -44,7 +45,9 @@ def _assert_same_as_single(img, win, results):
     one = measure_ball(img, CAM, BALL_RADIUS, roi=win)
     for r in results:
         assert isinstance(r, BallMeasurement)
-        np.testing.assert_array_equal(r.edge_points, one.edge_points)
+        # Batched vs single-frame arithmetic: 64 ulps of the largest coordinate (~1e-11 px);
+        # reductions over differently shaped arrays may sum in another order.
+        assert_close_ulps(r.edge_points, one.edge_points, ulps=64)
         np.testing.assert_allclose(r.position, one.position, rtol=0, atol=SAME_POSITION_M)
         assert (r.flags, r.n_rays, r.n_rejected) == (one.flags, one.n_rays, one.n_rejected)
 
@@ -83,7 +86,7 @@ def test_ray_count_extremes_give_the_single_frame_edges(depth, size, n_rays):
     assert out[0].n_rays == n_rays
     one = measure_ball(img, CAM, BALL_RADIUS, roi=win)
     for r in out:
-        np.testing.assert_array_equal(r.edge_points, one.edge_points)
+        assert_close_ulps(r.edge_points, one.edge_points, ulps=64)  # batched vs single: see above
         # Depth ~ 1 / apparent radius: cv2's float32 ellipse (~6e-8 relative) costs more at
         # 2.6 m (measured 9e-7 m) than the 2e-8 m at 0.45 m; 1e-6 of the depth bounds all three.
         np.testing.assert_allclose(r.position, one.position, rtol=0, atol=1e-6 * depth)

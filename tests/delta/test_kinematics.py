@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from tolerances import assert_close_ulps
 
 from delta import DeltaParams, UnreachablePoseError
 from delta.kinematics import constraint_residuals, fk, ik, jacobian
@@ -58,7 +59,9 @@ def test_batch_equals_per_point():
     batch_fk, batch_J = fk(params, q), jacobian(params, q)
     assert batch_fk.shape == (2, 4, 3, 3) and batch_J.shape == (2, 4, 3, 3, 3)
     for idx in np.ndindex(q.shape[:-1]):
-        np.testing.assert_array_equal(batch_fk[idx], fk(params, q[idx]))
+        # Batched vs one point: different array shapes (BLAS/SIMD may round differently); 256 ulps
+        # of |P| (~4e-14 m) covers the sphere intersection's amplification of last-bit differences.
+        assert_close_ulps(batch_fk[idx], fk(params, q[idx]), ulps=256)
         np.testing.assert_allclose(batch_J[idx], jacobian(params, q[idx]), rtol=1e-13, atol=1e-15)
         np.testing.assert_allclose(ik(params, batch_fk[idx]), ik(params, batch_fk)[idx], atol=1e-15)
 

@@ -1,15 +1,19 @@
 """Scalar fast paths used by the simulator's closed loop, against the array code they replace.
 
-Tolerance: exact equality where the fast path performs the same float64
-operations in the same order (math's and numpy's elementary functions agree
-on this platform); the issue allows 1e-12 rad, so a platform whose libm
-differs from numpy's by an ulp would still pass the ``atol`` checks.
+Tolerances: a fast path and the array code it replaces are different code
+paths, so they are compared in ulps (``tests/tolerances.py``): the same
+formula may round differently there (OpenBLAS's ``@`` kernels differ by CPU;
+on AVX-512 the scalar camera-frame point and ``R @ p`` differed by one ulp).
+Exact equality is kept only where one code path runs twice (the render cache
+test: cached tables are the ones the same code computed). The issue allows
+1e-12 rad for IK, the ``atol`` checks below.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from tolerances import assert_close_ulps
 
 from delta.camera import BALL_RADIUS, Camera
 from delta.errors import UnreachablePoseError
@@ -52,7 +56,12 @@ def test_ik_of_few_points_refuses_nan():
 
 @pytest.mark.parametrize("name", trajectories.BUILTINS + ("csv",))
 def test_ball_positions_evaluated_in_blocks_equal_single_calls(name, tmp_path):
-    """World evaluates a moving ball for many exposures per call: the same numbers, exactly."""
+    """World evaluates a moving ball for many exposures per call: the same numbers as single calls.
+
+    4 ulps: the block and the single call are different array shapes through
+    the same formulas (elementwise; a vectorised loop and its tail may round
+    differently); today they agree exactly here.
+    """
     if name == "csv":
         path = tmp_path / "ball.csv"
         t = np.linspace(0.0, 3.0, 13)
@@ -68,11 +77,11 @@ def test_ball_positions_evaluated_in_blocks_equal_single_calls(name, tmp_path):
         for k in range(80):
             if k == 40:
                 world.advance(5)  # a position between exposures, then back on the grid
-                np.testing.assert_array_equal(world.ball_position(), traj.position(world.t - t0))
+                assert_close_ulps(world.ball_position(), traj.position(world.t - t0), ulps=4)
             world.robot.next_frame()
-            np.testing.assert_array_equal(world.ball_position(), traj.position(world.t - t0))
+            assert_close_ulps(world.ball_position(), traj.position(world.t - t0), ulps=4)
         world.truth.ball_position()[:] = 0.0  # callers get copies
-        np.testing.assert_array_equal(world.ball_position(), traj.position(world.t - t0))
+        assert_close_ulps(world.ball_position(), traj.position(world.t - t0), ulps=4)
 
 
 def _random_rotation(rng: np.random.Generator) -> np.ndarray:
@@ -82,19 +91,24 @@ def _random_rotation(rng: np.random.Generator) -> np.ndarray:
 
 
 def test_pose_geometry_in_scalars_equals_the_array_formulas():
-    """CameraPose's scalar camera-frame point and view matrix: the array formulas' numbers exactly."""
+    """CameraPose's scalar camera-frame point and view matrix: the array formulas' numbers.
+
+    4 ulps of the largest entry: each output is a sum of three products; the
+    array path (``R.T @ (p - t)``, OpenBLAS) may use FMA or another summation
+    order (1 ulp seen on AVX-512 SkylakeX kernels, issue 12).
+    """
     rng = np.random.default_rng(9)
     sign = np.array([1.0, -1.0, -1.0])
     for _ in range(200):
         pose = CameraPose(_random_rotation(rng), rng.normal(size=3))
         p = rng.normal(size=3)
-        assert list(pose._camera_from_world_point(p.tolist())) == pose.camera_from_world(p).tolist()
+        assert_close_ulps(pose._camera_from_world_point(p.tolist()), pose.camera_from_world(p), ulps=4)
         # The view matrix [R_gl^T, -R_gl^T t; 0 0 0 1], column-major, R_gl = R diag(1, -1, -1).
         rows = (pose.R_world_cam * sign).T
         expected = np.eye(4)
         expected[:3, :3] = rows
         expected[:3, 3] = [-sum(rows[k][r] * pose.t_world_cam[r] for r in range(3)) for k in range(3)]
-        assert view_matrix(pose) == expected.T.ravel().tolist()
+        assert_close_ulps(view_matrix(pose), expected.T.ravel(), ulps=4)
 
 
 def test_window_renders_reusing_the_rectangle_tables_are_unchanged():
@@ -112,7 +126,7 @@ def test_window_renders_reusing_the_rectangle_tables_are_unchanged():
             hits += cam._rect_key == key
             cam._rect_key = cam._box_key = None  # force fresh tables and box geometry
             fresh = cam.render_coverage(pose, window)
-            np.testing.assert_array_equal(kept, fresh)
+            np.testing.assert_array_equal(kept, fresh)  # same code, same inputs: bit-identical
         assert hits >= 3  # the cache was actually exercised
     finally:
         cam.close()
