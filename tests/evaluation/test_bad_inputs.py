@@ -112,7 +112,7 @@ FILES: dict[str, str | bytes | int | None] = {
 # (id, argv). The id's "#N" names the cause the case covers.
 CASES: list[tuple[str, list[str]]] = [
     # --- parameter files, through every command that reads one
-    *[(f"kinematics-{name}", ["kinematics", "--robot", "{%s}" % name]) for name in (
+    *[(f"kinematics-{name}", ["kinematics", "--robot", "{" + name + "}"]) for name in (
         "p_latin1.json", "p_bigint.json", "p_1e400.json", "p_deep.json", "p_deep50.json",
         "p_phi000.json", "p_phi_deg.json", "p_collapsed.json", "p_H_le_h.json", "p_mm.json",
         "p_nan.json", "p_inf.json", "p_unknown_key.json", "p_bom_unknown.json", "p_missing_key.json",
@@ -127,13 +127,13 @@ CASES: list[tuple[str, list[str]]] = [
     ("#3 track deep params", ["track", "--params", "{p_deep.json}", "--out", "{out}"]),
     ("track unknown robot name", ["track", "--robot", "tabel1", "--out", "{out}"]),
     # --- trajectory CSV files
-    *[(f"track-{name}", ["track", "--trajectory", "{%s}" % name, "--out", "{out}"]) for name in (
+    *[(f"track-{name}", ["track", "--trajectory", "{" + name + "}", "--out", "{out}"]) for name in (
         "c_latin1.csv", "c_long_field.csv", "c_sparse.csv", "c_missing_col.csv", "c_not_number.csv",
         "c_nan.csv", "c_1e400.csv", "c_huge.csv", "c_time_back.csv", "c_few_rows.csv", "c_empty.csv",
         "c_bom_missing.csv", "c_nul.csv", "c_dir.csv", "c_absent.csv")],
     ("track unknown trajectory", ["track", "--trajectory", "spiral", "--out", "{out}"]),
     # --- calibration data files (re-solve: no simulator)
-    *[(f"calibrate-data-{name}", ["calibrate", "--data", "{%s}" % name, "--quiet", "--out", "{out}"])
+    *[(f"calibrate-data-{name}", ["calibrate", "--data", "{" + name + "}", "--quiet", "--out", "{out}"])
       for name in ("d_latin1.json", "d_bigint.json", "d_ref_1e400.json", "d_deep.json", "d_not_json.json",
                    "d_format.json", "d_unknown_key.json", "d_nan.json", "d_no_poses.json", "d_behind.json",
                    "d_bom_version.json", "d_absent.json")],
@@ -242,7 +242,7 @@ def _run_bad(argv_template: list[str], root: Path, capsys, deadline_s: float = 0
     argv = []
     for arg in argv_template:
         for name, path in paths.items():
-            arg = arg.replace("{%s}" % name, path)
+            arg = arg.replace("{" + name + "}", path)
         argv.append(arg)
     before = _snapshot(root)
     if deadline_s:  # a case that is not yet checked first would otherwise run for minutes
