@@ -21,9 +21,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields, replace
@@ -39,6 +37,7 @@ from delta.params import DeltaParams, scale_errors
 from evaluation.calibrate import MAX_IMAGES, MAX_POSES, MAX_WORKERS, CalibrateConfig, calibrate
 from evaluation.experiment import TrialResult, resolve_trajectory, run_trial
 from evaluation.figures import plot_errors, plot_tip
+from evaluation.outputs import OutputDir
 from evaluation.parallel import process_pool
 from evaluation.recording import check_viewer_options, log_trials, open_recording
 from evaluation.table2 import LABELS, TipCell, table2_json, table2_markdown
@@ -175,32 +174,6 @@ def tip_cell(result: TrialResult) -> TipCell:
                    *tip_sums(result.error_true[keep], result.ball_true_vel[keep]))
 
 
-class Staging:
-    """A temporary directory inside ``out`` whose files are moved into ``out`` on success."""
-
-    def __init__(self, out: Path) -> None:
-        self.out = out
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-            self.path = Path(tempfile.mkdtemp(prefix=".partial-", dir=out))
-        except OSError as exc:
-            raise ReproduceError(f"output directory {str(out)!r} is not writable: {exc.strerror}") from exc
-
-    def commit(self) -> list[Path]:
-        moved = []
-        for item in sorted(self.path.iterdir()):
-            target = self.out / item.name
-            if target.is_dir():
-                shutil.rmtree(target)
-            item.replace(target)
-            moved.append(target)
-        self.path.rmdir()
-        return moved
-
-    def discard(self) -> None:
-        shutil.rmtree(self.path, ignore_errors=True)
-
-
 def elapsed(t0: float) -> str:
     return f"{time.perf_counter() - t0:.1f} s"
 
@@ -210,13 +183,19 @@ UNITS = ("TIP = sum|e| / sum|v| T (eq. 23): e in mm, v in mm per visual sample (
          "ball velocity.")
 
 
+#: What ``reproduce`` writes into ``--out`` (an earlier run's files are replaced, others refused).
+OUTPUTS = ("as_built.json", "calibration", "table2.json", "table2.md", "trials.json", "tracking_error.png",
+           "tip.png", "reproduce.rrd")
+
+
 def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace | None = None,
-              progress: bool = True) -> dict:
+              progress: bool = True, force: bool = False) -> dict:
     """Run the whole reproduction; returns the Table 2 JSON (also written to ``out``).
 
     Everything is checked before the first expensive step: the configuration
     (on construction), the trajectories (names, CSV files, reach), the output
-    directory and the recording sink.
+    directory (:class:`evaluation.outputs.OutputDir`: new, empty, or an earlier
+    run's; ``force`` writes beside foreign files) and the recording sink.
     """
     t0 = time.perf_counter()
     nominal = DeltaParams.nominal()
@@ -229,10 +208,10 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
         check_trackable(robot, resolve_trajectory(name, seed=config.seed + k), offset,
                         standoff=TrackerSettings().distance)
     check_viewer_options(viewer or argparse.Namespace())
-    staging = Staging(Path(out))
-    try:
-        robot.to_json(staging.path / "as_built.json")
-        calibrated = _calibrate(cal_config, staging.path / "calibration", progress)
+    output = OutputDir(out, OUTPUTS, force, "reproduce")
+    with output as stage:
+        robot.to_json(stage / "as_built.json")
+        calibrated = _calibrate(cal_config, stage / "calibration", progress)
         _log(progress, f"calibration done ({elapsed(t0)})")
         sets = {"nominal": nominal, "calibrated": calibrated, "as_built": robot}
         showcase = config.showcase or config.trajectories[0]
@@ -249,13 +228,9 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
         table["stable"] = {name: {label: bool(r.stable) for label, r in row.items()}
                            for name, row in results.items()}
         table["wall_time_s"] = time.perf_counter() - t0
-        _write_outputs(staging.path, table, cells, results, robot, showcase, viewer)
-        written = staging.commit()
-    except BaseException:
-        staging.discard()
-        raise
+        _write_outputs(stage, table, cells, results, robot, showcase, viewer)
     print(table2_markdown(cells))
-    print(f"\nresults in {out}/: {', '.join(p.name for p in written)} — {elapsed(t0)}")
+    print(f"\nresults in {out}/: {', '.join(p.name for p in output.written)} — {elapsed(t0)}")
     return table
 
 

@@ -33,7 +33,17 @@ from evaluation.calibrate import (
     CalibrateConfigError,
     calibrate,
 )
-from evaluation.commands.common import ensure_output_dir, finite_float, int_in_range, load_params
+from evaluation.commands.common import (
+    OutputDir,
+    add_force_option,
+    finite_float,
+    int_in_range,
+    load_params,
+    seed_int,
+)
+
+#: What ``calibrate`` writes into ``--out``.
+OUTPUTS = ("calibrated.json", "calibration.json", "calibration.md", "calibration_data.json")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -51,7 +61,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help=f"calibration poses, 10-{MAX_POSES} (default: 300, the paper's)")
     p.add_argument("--images", type=int_in_range(1, MAX_IMAGES), default=500,
                    help=f"images averaged per pose, 1-{MAX_IMAGES} (default: 500, the paper's)")
-    p.add_argument("--seed", type=int_in_range(0, 2**63 - 1), default=0,
+    p.add_argument("--seed", type=seed_int, default=0,
                    help="random seed, a non-negative integer (default: 0)")
     p.add_argument("--solver", choices=SOLVERS, default="gn",
                    help="gn: Gauss-Newton with pseudoinverse (eq. 8); lm: Levenberg-Marquardt; "
@@ -83,13 +93,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="step the physics and render every frame (no static-scene shortcuts; slower, "
                         "same numbers to measurement precision)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     data = CalibrationData.load(args.data) if args.data is not None else None
-    ensure_output_dir(args.out)
+    output = OutputDir(args.out, OUTPUTS, args.force, "calibrate")  # checked before the capture
     bar = None
     if data is None and not args.quiet:
         from tqdm import tqdm
@@ -102,8 +113,9 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar:
             bar.close()
-    paths = run_.write(args.out)
-    _summary(run_.report, paths)
+    with output as stage:
+        staged = run_.write(stage)
+    _summary(run_.report, {role: args.out / p.name for role, p in staged.items()})
     return 0
 
 

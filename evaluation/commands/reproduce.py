@@ -5,9 +5,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from evaluation.commands.common import add_robot_option, add_seed_option, load_params
+from evaluation.calibrate import MAX_IMAGES, MAX_POSES, MAX_WORKERS
+from evaluation.commands.common import (
+    add_force_option,
+    add_robot_option,
+    add_seed_option,
+    float_in_range,
+    int_in_range,
+    load_params,
+)
 from evaluation.recording import add_viewer_options
-from evaluation.reproduce import STANDARD_TRAJECTORIES, ReproduceConfig, reproduce
+from evaluation.reproduce import MAX_DURATION, STANDARD_TRAJECTORIES, ReproduceConfig, reproduce
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -27,18 +35,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="a short preset (fewer poses, images and seconds; three trajectories)")
     p.add_argument("--trajectories", nargs="+", metavar="NAME|FILE.csv", default=None,
                    help=f"trajectories to track (default: {' '.join(STANDARD_TRAJECTORIES)})")
-    p.add_argument("--poses", type=int, default=None, help="calibration poses (default: 300; quick: 60)")
-    p.add_argument("--images", type=int, default=None,
-                   help="images averaged per calibration pose (default: 500; quick: 30)")
-    p.add_argument("--duration", type=float, default=None,
+    p.add_argument("--poses", type=int_in_range(10, MAX_POSES), default=None,
+                   help=f"calibration poses, 10-{MAX_POSES} (default: 300; quick: 60)")
+    p.add_argument("--images", type=int_in_range(1, MAX_IMAGES), default=None,
+                   help=f"images averaged per calibration pose, 1-{MAX_IMAGES} (default: 500; quick: 30)")
+    p.add_argument("--duration", type=float_in_range(2.0, MAX_DURATION, "seconds"), default=None,
                    help="simulated seconds per tracking trial (default: 20; quick: 6)")
-    p.add_argument("--error-scale", type=float, default=None, metavar="K",
+    p.add_argument("--error-scale", type=float_in_range(0.0, 20.0), default=None, metavar="K",
                    help="multiply the as-built robot's departure from nominal by K (default: 1; "
                         "e.g. 10 for a badly built robot, where calibration matters more)")
     p.add_argument("--solver", choices=("gn", "lm", "trf"), default="gn",
                    help="calibration solver (default: gn, Gauss-Newton with pseudoinverse)")
-    p.add_argument("--workers", type=int, default=0, help="processes (default: one per core)")
+    p.add_argument("--workers", type=int_in_range(0, MAX_WORKERS), default=0,
+                   help="processes (default: 0 = one per core)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_force_option(p)
     add_viewer_options(p)
     p.set_defaults(func=run)
 
@@ -52,5 +63,5 @@ def run(args: argparse.Namespace) -> int:
     overrides.update(seed=args.seed, solver=args.solver, workers=args.workers,
                      robot=load_params(args.robot), robot_label=args.robot)
     config = ReproduceConfig.quick(**overrides) if args.quick else ReproduceConfig(**overrides)
-    reproduce(config, args.out, viewer=args, progress=not args.quiet)
+    reproduce(config, args.out, viewer=args, progress=not args.quiet, force=args.force)
     return 0

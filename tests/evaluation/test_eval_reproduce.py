@@ -61,8 +61,8 @@ def test_recording_has_robot_ball_camera_and_errors(short_run):
         (["--trajectories", "{csv}"], "missing column"),
         (["--trajectories", "{far_csv}"], "not trackable"),
         (["--robot", "{bad_robot}"], "must exceed |H + a - h|"),
-        (["--out", "{file}/sub"], "is not writable"),
-        (["--error-scale", "50"], "--error-scale must lie in"),
+        (["--out", "{file}/sub"], "cannot be created"),
+        (["--error-scale", "50"], "argument --error-scale: must be in"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, capsys, extra, message):
@@ -80,7 +80,10 @@ def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, capsys, extra
             a = a.replace(key, value)
         args.append(a)
     out = tmp_path / "results"
-    code = main(["reproduce", "--quick", "--quiet", "--out", str(out), *args])
+    try:
+        code = main(["reproduce", "--quick", "--quiet", "--out", str(out), *args])
+    except SystemExit as exc:  # argparse's own refusals exit from parse_args
+        code = exc.code
     err = capsys.readouterr().err
     assert code == 2
     assert message in err and len(err.strip().splitlines()) == 1
