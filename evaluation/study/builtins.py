@@ -40,7 +40,7 @@ ERROR_SCALES = (0.0, 0.5, 1.0, 2.0, 3.0, 5.0, 10.0)
 
 def _protocol(quick: bool) -> StudyDefinition:
     return StudyDefinition(
-        name="protocol", trials=4 if quick else 24, duration=4.0 if quick else 10.0,
+        name="protocol", trials=4 if quick else 16, duration=4.0 if quick else 10.0,
         trajectories=QUICK_TRAJECTORIES if quick else STANDARD,
         robots=(RobotEntry("table1"),),
         calibration=QUICK_CALIBRATION if quick else PAPER_CALIBRATION,

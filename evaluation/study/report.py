@@ -48,13 +48,24 @@ N_BOOT = 2000
 DEFAULT_SETTINGS = {"gain": 30.0, "latency_periods": 2, "estimator_model": "ca", "feedforward": True}
 
 
+#: Per-trial metrics that measure the run, not the trial: kept in trials.jsonl and run.json only,
+#: so that study.json is the same whichever engine, worker count or resume produced it.
+TIMING_KEYS = ("wall_s", "cpu_s")
+
+
 def write_report(out: Path, d: StudyDefinition, specs: list[dict], records: dict[int, dict],
                  calibrations: dict[str, dict], run_info: dict) -> dict:
-    """Aggregate, write ``study.json``, ``study.md`` and the figures into ``out``; the JSON."""
-    study = build_report(d, specs, records, calibrations, run_info)
+    """Aggregate, write ``study.json``, ``study.md``, ``run.json`` and the figures; the study JSON.
+
+    ``study.json`` holds only what follows from the specs (bit-identical for
+    any engine, worker count and resume); ``run.json`` the timings and throughput.
+    """
+    study = build_report(d, specs, records, calibrations)
+    run = {k: v for k, v in run_info.items() if k != "ran"} | {"throughput": throughput(records, run_info)}
     figures = plot_study(study, out)
     study["figures"] = [p.name for p in figures]
-    md = study_markdown(study)
+    md = study_markdown(study, run)
+    write_json(out / "run.json", run)
     write_json(out / "study.json", study)
     tmp = out / "study.md.tmp"
     tmp.write_text(md)
@@ -63,11 +74,11 @@ def write_report(out: Path, d: StudyDefinition, specs: list[dict], records: dict
 
 
 def build_report(d: StudyDefinition, specs: list[dict], records: dict[int, dict],
-                 calibrations: dict[str, dict], run_info: dict) -> dict:
+                 calibrations: dict[str, dict]) -> dict:
     """The ``study.json`` content (see the module docstring)."""
     trials = []
     for spec in specs:
-        m = records[spec["index"]]["metrics"]
+        m = {k: v for k, v in records[spec["index"]]["metrics"].items() if k not in TIMING_KEYS}
         trials.append({k: spec[k] for k in ("index", "robot", "controller", "params_set", "trajectory",
                                             "motion_index", "seed", "motion", "settings")}
                       | {"tip": m["tip"], "metrics": m})
@@ -87,7 +98,6 @@ def build_report(d: StudyDefinition, specs: list[dict], records: dict[int, dict]
                             for base, improved in d.comparisons],
         })
     first = groups[0]["comparisons"][0]
-    throughput = _throughput(trials, run_info)
     return {
         "study": d.name, "definition": d.as_dict(),
         "units": {"tip": "eq. 23: sum|e| [mm] / sum|v| [mm per visual sample, T = 1/120 s]; "
@@ -100,9 +110,8 @@ def build_report(d: StudyDefinition, specs: list[dict], records: dict[int, dict]
                       "tip": {s: groups[0]["tip"][s]["estimate"]["pooled"] for s in d.params_sets}},
         "paper_protocol": first["paper_protocol"],
         "groups": groups,
-        "calibrations": {label: c["summary"] for label, c in calibrations.items()},
-        "throughput": throughput,
-        "run": run_info,
+        "calibrations": {label: {k: v for k, v in c["summary"].items() if k != "wall_s"}
+                         for label, c in calibrations.items()},
         "trials": trials,
     }
 
@@ -174,14 +183,24 @@ def _theory(b: list[dict], i: list[dict], base: str, improved: str, settings: di
             "predicted_improvement_pct": theory.predicted_improvement_pct(delta, tip_i)}
 
 
-def _throughput(trials: list[dict], run_info: dict) -> dict:
-    sim = np.array([t["metrics"]["sim_s"] for t in trials])
-    cpu = np.array([t["metrics"]["cpu_s"] for t in trials])
+def throughput(records: dict[int, dict], run_info: dict) -> dict:
+    """Simulated seconds per CPU second of the trials this run ran (full rendering and vision).
+
+    The median excludes nothing: a worker's first trial also pays its one-off
+    set-up (the renderer's tables, ~0.7 s). ``sim_s_per_wall_s`` is the whole
+    pool's rate: with ``w`` busy workers, about ``w`` times the per-trial figure.
+    """
+    metrics = [records[i]["metrics"] for i in run_info["ran"]]
+    if not metrics:
+        return {"trials": 0}
+    sim = np.array([m["sim_s"] for m in metrics])
+    cpu = np.array([m["cpu_s"] for m in metrics])
     ratio = sim / np.maximum(cpu, 1e-9)
-    return {"median_sim_s_per_cpu_s": float(np.median(ratio)), "min_sim_s_per_cpu_s": float(ratio.min()),
-            "total_sim_s": float(sim.sum()), "total_trial_cpu_s": float(cpu.sum()),
-            "trials_per_wall_s": (run_info["trials_run"] / run_info["trials_wall_s"]
-                                  if run_info["trials_wall_s"] > 0 and run_info["trials_run"] else None)}
+    wall = run_info["trials_wall_s"]
+    return {"trials": len(metrics), "median_sim_s_per_cpu_s": float(np.median(ratio)),
+            "min_sim_s_per_cpu_s": float(ratio.min()), "total_sim_s": float(sim.sum()),
+            "total_trial_cpu_s": float(cpu.sum()),
+            "sim_s_per_wall_s": float(sim.sum()) / wall if wall > 0 else None}
 
 
 # ----------------------------------------------------------------- markdown
@@ -190,7 +209,7 @@ def _ci(block: dict) -> str:
     return f"{block['mean']:+.2f} % [{lo:+.2f}, {hi:+.2f}]"
 
 
-def study_markdown(study: dict) -> str:
+def study_markdown(study: dict, run: dict) -> str:
     d = study["definition"]
     lines = [f"# Study `{study['study']}`", "",
              f"{d['trials']} ball motions per cell x {len(d['trajectories'])} trajectories "
@@ -234,12 +253,13 @@ def study_markdown(study: dict) -> str:
             held = "; ".join(f"{h['calibrated']:.4f}" for h in c.get("heldout_rms_mm", {}).values())
             lines.append(f"| {label} | {err} | {held} |")
         lines.append("")
-    tp = study["throughput"]
-    lines += ["## Throughput", "",
-              f"{tp['median_sim_s_per_cpu_s']:.2f} simulated s per CPU s per trial (median; full rendering "
-              f"and vision); {study['run']['trials_run']} trials in {study['run']['trials_wall_s']:.1f} s "
-              "wall on "
-              f"{study['run']['workers']} {study['run']['engine']} workers.", ""]
+    tp = run["throughput"]
+    if tp["trials"]:
+        lines += ["## Throughput (this run)", "",
+                  f"{tp['median_sim_s_per_cpu_s']:.2f} simulated s per CPU s per trial (median; full "
+                  f"rendering and vision); {run['trials_run']} trials in {run['trials_wall_s']:.1f} s wall "
+                  f"on {run['workers']} {run['engine']} workers ({tp['sim_s_per_wall_s']:.2f} simulated s "
+                  "per wall s).", ""]
     return "\n".join(lines)
 
 

@@ -78,7 +78,7 @@ class StudyConfig:
 
 
 def run_study(config: StudyConfig, *, progress: bool = True) -> dict:
-    """Run (or resume) a study; returns the content of ``study.json``."""
+    """Run (or resume) a study; returns the content of ``study.json`` (``run.json``: timings)."""
     d = config.definition
     out = _prepare_out(Path(config.out), d, config.resume)
     log = _logger(progress)
@@ -92,6 +92,7 @@ def run_study(config: StudyConfig, *, progress: bool = True) -> dict:
     records = store.load(hashes)
     store.rewrite(records)
     todo = [s for s in specs if s["index"] not in records]
+    ran = [s["index"] for s in todo]
     log(f"{len(specs)} trials, {len(records)} already done, {len(todo)} to run "
         f"({config.engine}, {config.workers or default_workers()} workers)")
     bar = tqdm(total=len(specs), initial=len(records), unit="trial", desc=d.name, file=sys.stderr,
@@ -109,7 +110,7 @@ def run_study(config: StudyConfig, *, progress: bool = True) -> dict:
         bar.close()
     run_info = {"engine": config.engine, "workers": config.workers or default_workers(),
                 "trials_run": len(todo), "trials_wall_s": time.perf_counter() - t_trials,
-                "total_wall_s": time.perf_counter() - t0}
+                "total_wall_s": time.perf_counter() - t0, "ran": ran}
     return write_report(out, d, specs, records, calibrated, run_info)
 
 
