@@ -19,7 +19,7 @@ from pathlib import Path
 
 from evaluation.commands.common import int_in_range, load_params, positive_float
 from evaluation.study.builtins import BUILTIN_STUDIES, builtin_study
-from evaluation.study.definition import MAX_DURATION, MAX_TRIALS, StudyDefinition
+from evaluation.study.definition import MAX_DURATION, MAX_TRIALS, StudyDefinition, StudyDefinitionError
 from evaluation.study.engine import ENGINES
 from evaluation.study.runner import StudyConfig, run_study
 
@@ -65,6 +65,9 @@ def definition_from_args(args: argparse.Namespace) -> StudyDefinition:
         return builtin_study(args.study, quick=args.quick, trials=args.trials, duration=args.duration,
                              trajectories=tuple(args.trajectories) if args.trajectories else None,
                              robot=args.robot, seed=args.seed or 0)
+    if not args.study.lower().endswith(".json") and not Path(args.study).exists():
+        raise StudyDefinitionError(f"unknown study {args.study!r}; choose one of {list(BUILTIN_STUDIES)} "
+                                   "or give a study file (JSON)")
     d = StudyDefinition.from_json(args.study)
     changes: dict = {}
     for key in ("trials", "duration"):

@@ -40,6 +40,7 @@ from controller.estimator import MODELS
 from delta.errors import RobotenisError
 from delta.jsonio import read_json
 from delta.params import DeltaParams, scale_errors
+from sim import trajectories
 
 #: Monte-Carlo tolerance model of as-built robots: per-parameter standard
 #: deviation (m, rad), the RMS over the three legs of the paper's Table 1
@@ -227,6 +228,12 @@ def _validate(d: StudyDefinition) -> None:
             raise StudyDefinitionError(f"{key} must not be empty")
         if len(set(items)) != len(items):
             raise StudyDefinitionError(f"{key} repeat: {list(items)}")
+    for name in d.trajectories:
+        if name not in trajectories.BUILTINS:
+            if not name.lower().endswith(".csv"):
+                raise StudyDefinitionError(f"unknown trajectory {name!r}; choose one of "
+                                           f"{list(trajectories.BUILTINS)} or give a CSV file (t,x,y,z)")
+            trajectories.from_csv(name)  # a bad file fails now, with its own message
     for r in d.robots:
         if not isinstance(r.label, str) or not r.label:
             raise StudyDefinitionError("every robot needs a non-empty label")

@@ -6,10 +6,10 @@ Phases, each checked or cached so that an interrupted study resumes cheaply:
    whether ``DIR`` already holds a study (``study_spec.json``): a different one
    is refused, the same one needs ``resume``;
 2. **robots**: build every as-built parameter set;
-3. **calibrate** each robot the paper's way when a ``calibrated`` set is asked
-   for (:func:`evaluation.calibrate.calibrate`), cached in ``DIR/calibrations/``;
-4. **motions**: draw each cell's ball motions (:mod:`evaluation.study.motions`),
+3. **motions**: draw each cell's ball motions (:mod:`evaluation.study.motions`),
    redrawn until trackable by every robot of the study;
+4. **calibrate** each robot the paper's way when a ``calibrated`` set is asked
+   for (:func:`evaluation.calibrate.calibrate`), cached in ``DIR/calibrations/``;
 5. **trials**: expand the grid into JSON specs, skip those already in
    ``DIR/trials.jsonl`` (same hash), run the rest on the engine, appending
    each result as it completes;
@@ -84,8 +84,8 @@ def run_study(config: StudyConfig, *, progress: bool = True) -> dict:
     log = _logger(progress)
     t0 = time.perf_counter()
     robots = {r.label: r.build(d.seed) for r in d.robots}
+    motions = _motions(d, robots)  # an untrackable cell fails here, before minutes of calibration
     calibrated = _calibrations(d, robots, out, config.calibration_workers, log) if d.needs_calibration else {}
-    motions = _motions(d, robots)
     specs = expand(d, robots, calibrated, motions)
     hashes = [spec_hash(s) for s in specs]
     store = TrialStore(out / TRIALS_FILE)
