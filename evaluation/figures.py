@@ -18,22 +18,52 @@ _COLOURS = {"nominal": "tab:red", "calibrated": "tab:blue", "as_built": "tab:gre
 
 
 def plot_errors(results: Mapping[str, Mapping[str, TrialResult]], path: Path) -> None:
-    """One panel per trajectory: |tracking error| (mm) over time for each parameter set."""
+    """Per trajectory: |tracking error| (mm) in the scored window, and each set's paired difference.
+
+    Only samples after the settling time are drawn (those TIP scores): the
+    acquisition transient (~20 mm) would otherwise hide the sub-millimetre
+    differences between parameter sets. The right column is ``|e_set| -
+    |e_nominal|`` on the same frames (the trials share motion and noise seed),
+    averaged over 0.25 s so that the systematic part stands out of the noise.
+    """
     names = list(results)
-    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.2 * len(names) + 0.6), squeeze=False,
+    fig, axes = plt.subplots(len(names), 2, figsize=(12, 2.3 * len(names) + 0.6), squeeze=False,
                              sharex=True)
-    for ax, name in zip(axes[:, 0], names, strict=True):
-        for label, result in results[name].items():
-            ax.plot(result.t, np.linalg.norm(result.error_vis, axis=1) * 1e3, lw=0.8,
-                    color=_COLOURS.get(label), label=label)
+    for (ax, ax_d), name in zip(axes, names, strict=True):
+        row = results[name]
+        base = row.get("nominal")
+        for label, result in row.items():
+            keep = result.t >= result.settle_time
+            err = np.linalg.norm(result.error_vis, axis=1) * 1e3
+            ax.plot(result.t[keep], err[keep], lw=0.7, color=_COLOURS.get(label), label=label)
+            if base is not None and label != "nominal" and len(base.t) == len(result.t):
+                diff = err - np.linalg.norm(base.error_vis, axis=1) * 1e3
+                ax_d.plot(result.t[keep], _running_mean(diff, 30)[keep], lw=1.0, color=_COLOURS.get(label),
+                          label=f"{label} - nominal")
         ax.set_ylabel("|e| [mm]")
-        ax.set_title(name, fontsize=9, loc="left")
-        ax.grid(alpha=0.3)
+        ax.set_title(f"{name}: scored window", fontsize=9, loc="left")
+        ax_d.axhline(0.0, color="black", lw=0.5)
+        ax_d.set_ylabel("Δ|e| [mm]")
+        ax_d.set_title(f"{name}: paired difference to nominal (0.25 s mean)", fontsize=9, loc="left")
+        for a in (ax, ax_d):
+            a.grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right", fontsize=8, ncol=3)
-    axes[-1, 0].set_xlabel("time [s]")
+    axes[0, 1].legend(loc="upper right", fontsize=8, ncol=2)
+    for a in axes[-1]:
+        a.set_xlabel("time [s]")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _running_mean(x: np.ndarray, n: int) -> np.ndarray:
+    """Centred running mean over ``n`` samples (NaN-tolerant: NaNs count as missing)."""
+    ok = np.isfinite(x)
+    kernel = np.ones(n)
+    num = np.convolve(np.where(ok, x, 0.0), kernel, mode="same")
+    den = np.convolve(ok.astype(float), kernel, mode="same")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return num / den
 
 
 def plot_tip(cells: Mapping[str, Mapping[str, TipCell]], path: Path) -> None:

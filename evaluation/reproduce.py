@@ -27,6 +27,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 from controller.tracker import TrackerSettings
@@ -40,6 +41,7 @@ from evaluation.figures import plot_errors, plot_tip
 from evaluation.outputs import OutputDir
 from evaluation.parallel import process_pool
 from evaluation.recording import check_viewer_options, log_trials, open_recording
+from evaluation.study.stats import paired_improvement
 from evaluation.table2 import LABELS, TipCell, table2_json, table2_markdown
 from evaluation.tip import tip_sums
 from sim.trajectories import check_trackable
@@ -174,6 +176,41 @@ def tip_cell(result: TrialResult) -> TipCell:
                    *tip_sums(result.error_true[keep], result.ball_true_vel[keep]))
 
 
+#: Length (s) of the blocks behind the reproduction's confidence interval: far longer than the
+#: loop's memory (the filter and the servo forget in ~0.1 s), so blocks are nearly independent.
+SEGMENT_S = 1.0
+
+
+def segment_sums(result: TrialResult, seconds: float = SEGMENT_S) -> np.ndarray:
+    """The trial's scored window cut into ``seconds``-long blocks: their TIP sums, shape (n, 2).
+
+    Summed over the blocks they give the trial's own sums; two trials of one
+    trajectory (same motion, same noise seed) have paired blocks.
+    """
+    keep = result.t >= result.settle_time
+    block = np.floor((result.t[keep] - result.settle_time) / seconds).astype(int)
+    e, v = result.error_vis[keep], result.ball_est_vel[keep]
+    return np.array([tip_sums(e[block == b], v[block == b]) for b in np.unique(block)])
+
+
+def improvement_ci(results: dict[str, dict[str, TrialResult]], base: str = "nominal",
+                   improved: str = "calibrated", seed: int = 0) -> dict:
+    """The aggregate improvement with a 95 % CI: a paired bootstrap over 1 s blocks of every trial.
+
+    One trial per (trajectory, set) gives no spread across motions (that is
+    what ``robotenis study protocol`` measures); the blocks give the spread of
+    the noise and of the motion within the trials, paired across the two sets.
+    """
+    b, i, strata = [], [], []
+    for name, row in results.items():
+        sb, si = segment_sums(row[base]), segment_sums(row[improved])
+        n = min(len(sb), len(si))
+        b.append(sb[:n])
+        i.append(si[:n])
+        strata += [name] * n
+    return paired_improvement(np.concatenate(b), np.concatenate(i), np.array(strata), seed=seed)
+
+
 def elapsed(t0: float) -> str:
     return f"{time.perf_counter() - t0:.1f} s"
 
@@ -225,11 +262,19 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
         cells = {name: {label: tip_cell(r) for label, r in row.items()} for name, row in results.items()}
         table = table2_json(cells, units=UNITS)
         table["settings"] = {**config.settings_dict(), "as_built": robot.as_dict()}
+        ci = improvement_ci(results, seed=config.seed)
+        table["aggregate"]["improvement_ci95"] = ci["ci95"]
+        table["aggregate"]["improvement_ci_method"] = (f"paired bootstrap over {SEGMENT_S:g} s blocks of the "
+                                                       "trials, stratified by trajectory")
         table["stable"] = {name: {label: bool(r.stable) for label, r in row.items()}
                            for name, row in results.items()}
         table["wall_time_s"] = time.perf_counter() - t0
         _write_outputs(stage, table, cells, results, robot, showcase, viewer)
     print(table2_markdown(cells))
+    agg = table["aggregate"]
+    lo, hi = agg["improvement_ci95"]
+    print(f"\naggregate improvement {agg['improvement_pct']:+.1f} % (95 % CI {lo:+.1f} … {hi:+.1f} %, "
+          f"paired {SEGMENT_S:g} s blocks; across ball motions: robotenis study protocol)")
     print(f"\nresults in {out}/: {', '.join(p.name for p in output.written)} — {elapsed(t0)}")
     return table
 
