@@ -41,6 +41,8 @@ from calibration.capture import CaptureSettings, capture, merge
 from calibration.data import CalibrationData
 from delta.params import DeltaParams
 from evaluation.parallel import process_pool
+from sim.fastforward import HoldingWorld, StaticSceneRenderer
+from sim.world import World, WorldConfig
 
 #: Poses per capture task (each task builds its own world).
 POSES_PER_TASK = 25
@@ -69,9 +71,6 @@ class SimSetup:
 
 def make_world(setup: SimSetup, task_seed: int):
     """One world of the set-up (the caller closes it)."""
-    from sim.fastforward import HoldingWorld, StaticSceneRenderer
-    from sim.world import World, WorldConfig
-
     cls = HoldingWorld if setup.hold_physics else World
     kwargs = dict(setup.world_kwargs)
     if setup.vision == "oracle":

@@ -2,7 +2,7 @@
 
 Workers are *spawned* (fresh interpreters) with ``OMP_NUM_THREADS=1`` and
 ``OPENBLAS_NUM_THREADS=1`` in their environment before numpy loads: with
-threaded BLAS on 2 shared cores a pool ran 2x slower than serial (DESIGN.md).
+threaded BLAS on 2 shared cores a pool ran 2x slower than serial (docs/ARCHITECTURE.md, "Measured facts").
 
 The parent owns the workers' lives: they ignore SIGINT (a Ctrl-C reaches the
 whole process group; the parent decides), and when the ``with`` block exits by

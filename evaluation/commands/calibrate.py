@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from calibration.data import CalibrationData
 from calibration.poses import DEFAULT_BALL
@@ -103,8 +104,6 @@ def run(args: argparse.Namespace) -> int:
     output = OutputDir(args.out, OUTPUTS, args.force, "calibrate")  # checked before the capture
     bar = None
     if data is None and not args.quiet:
-        from tqdm import tqdm
-
         bar = tqdm(total=config.poses, unit="pose", desc="capture", file=sys.stderr)
     try:
         run_ = calibrate(config, data=data, data_source=str(args.data) if args.data else None,

@@ -17,6 +17,7 @@ from evaluation.commands.common import (
     load_params,
     write_json,
 )
+from sim.check import THRESHOLDS, run_all
 
 OUTPUTS = ("check_sim.json",)
 
@@ -60,8 +61,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from sim.check import THRESHOLDS, run_all
-
     params = load_params(args.robot)
     out = None if args.out is None else OutputDir(args.out, OUTPUTS, args.force, "check-sim")  # check first
     result = run_all(params, np.random.default_rng(args.seed), n_poses=args.poses,

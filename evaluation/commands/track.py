@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.tracker import TrackerSettings
 from delta.camera import CAMERA_PERIOD
 from delta.errors import RobotenisError
 from evaluation.commands.common import (
@@ -31,6 +32,7 @@ from evaluation.commands.common import (
     load_params,
     write_json,
 )
+from evaluation.experiment import resolve_trajectory, run_trial
 
 OUTPUTS = ("track.json", "track_series.npz")
 #: Longest trial (simulated s): 72 000 frames, ~10 min of CPU; the series of a
@@ -45,8 +47,6 @@ class TrackCommandError(RobotenisError):
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    from controller.tracker import TrackerSettings
-
     d = TrackerSettings()
     p = sub.add_parser(
         "track",
@@ -85,8 +85,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from controller.tracker import TrackerSettings
-    from evaluation.experiment import resolve_trajectory
 
     robot = load_params(args.robot)
     params = robot if args.params in ("as-built", "oracle") else load_params(args.params)
@@ -114,7 +112,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _trial(args, robot, params, trajectory, settings, label: str, stage: Path):
     """Run the trial and write its files into ``stage``; the trial's result."""
-    from evaluation.experiment import run_trial
 
     t0 = time.perf_counter()
     result = run_trial(robot, params, trajectory, seed=args.seed, duration=args.duration,

@@ -32,6 +32,10 @@ import os
 from collections import defaultdict
 from pathlib import Path
 
+import matplotlib
+
+matplotlib.use("Agg")  # files only; never open a window
+import matplotlib.pyplot as plt
 import numpy as np
 
 from delta.camera import CAMERA_PERIOD
@@ -274,22 +278,17 @@ def _factor_value(g: dict, factor: str):
 
 def plot_study(study: dict, out: Path) -> list[Path]:
     """The study's figures (PNG); returns their paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    paths = [_plot_protocol(study, out, plt), _plot_theory(study, out, plt)]
+    paths = [_plot_protocol(study, out), _plot_theory(study, out)]
     factor = study["definition"]["factor"]
     factors = ([factor] if factor else []) + (
         [k for k in DEFAULT_SETTINGS if len({str(g["settings"][k]) for g in study["groups"]}) > 1]
         if study["definition"]["controllers"] and len(study["groups"]) > 1 else [])
     for f in dict.fromkeys(factors):
-        paths.append(_plot_factor(study, f, out, plt))
+        paths.append(_plot_factor(study, f, out))
     return paths
 
 
-def _plot_factor(study: dict, factor: str, out: Path, plt) -> Path:
+def _plot_factor(study: dict, factor: str, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(7, 4))
     n_comp = len(study["groups"][0]["comparisons"])
     for k in range(n_comp):
@@ -322,7 +321,7 @@ def _plot_factor(study: dict, factor: str, out: Path, plt) -> Path:
     return path
 
 
-def _plot_protocol(study: dict, out: Path, plt) -> Path:
+def _plot_protocol(study: dict, out: Path) -> Path:
     pp = study["paper_protocol"]
     fig, ax = plt.subplots(figsize=(7, 4))
     edges = np.asarray(pp["histogram"]["edges"])
@@ -343,7 +342,7 @@ def _plot_protocol(study: dict, out: Path, plt) -> Path:
     return path
 
 
-def _plot_theory(study: dict, out: Path, plt) -> Path:
+def _plot_theory(study: dict, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(5.5, 5))
     pts = []
     for g in study["groups"]:
