@@ -235,11 +235,13 @@ class VisualTracker:
         attribute is false to say "no ball".
     motion_params : DeltaParams, optional
         **Ablation only** (the "split" study): map the planned Cartesian
-        motion to joints through this set instead of ``params``, while the
-        estimate's camera->robot transform keeps ``params``. The plan's
-        increments since the last frame go through it, anchored at
-        ``fk(motion_params, q_k)``, so the two sets' different absolute frames
-        cause no jump. ``None`` (the faithful, consistent controller): ``params``.
+        motion (positions and velocities, planned in ``params``' coordinates)
+        to joints through this set's inverse kinematics and Jacobian, while
+        the estimate's camera->robot transform keeps ``params``. The two sets'
+        frames differ by millimetres, so the first actuation jumps by that
+        much (inside the settling time); after it, the velocity error
+        ``(J_true J_motion^-1 - I) v`` is left to the image loop to correct.
+        ``None`` (the faithful, consistent controller): ``params``.
     """
 
     def __init__(
@@ -253,7 +255,6 @@ class VisualTracker:
         self.robot = robot
         self.params = params
         self.motion_params = motion_params
-        self._anchor: tuple[np.ndarray, np.ndarray] | None = None  # (q_k, fk(params, q_k)) for the split
         self.settings = settings or TrackerSettings()
         s = self.settings
         self.measure = measure or _default_measure()
@@ -339,7 +340,6 @@ class VisualTracker:
         t_k = float(frame.t)
         q_k = np.asarray(frame.q, dtype=float)
         P_model = fk(self.params, q_k)
-        self._anchor = (q_k, P_model)
         cam_k = P_model + self.offset
         c_meas = self._measure(frame)
         est = self._estimate(c_meas, t_k, cam_k)
@@ -461,12 +461,8 @@ class VisualTracker:
         t_now = float(self.robot.read_resolvers().t)
         P_now = self._ref(t_now)
         v_now = next((r.v for r in reversed(self._ramps) if r.t0 <= t_now + 1e-9), self._ramps[0].v)
-        if self.motion_params is None or self._anchor is None:
-            q_ref, qd_ref = joint_reference(self.params, P_now, v_now)
-        else:
-            q_k, P_model_k = self._anchor
-            P_motion = fk(self.motion_params, q_k) + (P_now - P_model_k)
-            q_ref, qd_ref = joint_reference(self.motion_params, P_motion, v_now)
+        mapping = self.params if self.motion_params is None else self.motion_params
+        q_ref, qd_ref = joint_reference(mapping, P_now, v_now)
         self.robot.command_joints(q_ref, qd_ref)
         return q_ref, qd_ref
 
