@@ -15,11 +15,15 @@ plane — an ellipse whose centre is *not* the projection of ``c``
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 
 from delta.errors import CameraModelError
+from delta.jsonio import load_json_file, write_json
 
 #: Camera frame period (s): 120 Hz, the paper's 8.33 ms visual sample.
 CAMERA_PERIOD = 1.0 / 120.0
@@ -62,6 +66,56 @@ class Camera:
             fx=600.0, fy=600.0, cx=319.5, cy=239.5, width=640, height=480,
             k1=-0.12, k2=0.05, p1=4e-4, p2=-3e-4, k3=0.0,
         )
+
+    # ------------------------------------------------------------ camera files
+    def as_dict(self) -> dict[str, float | int]:
+        """The camera file's content: exactly the fields :data:`CAMERA_FIELDS` (px, dimensionless)."""
+        return {k: (int(v) if k in ("width", "height") else float(v)) for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, object]) -> Camera:
+        """From a mapping with exactly the keys :data:`CAMERA_FIELDS` (numbers; sizes integers).
+
+        Raises
+        ------
+        CameraModelError
+            Wrong keys, non-numbers, non-integer sizes, or invalid values.
+        """
+        if not isinstance(data, Mapping):
+            raise CameraModelError(f"a camera must be a JSON object, got {type(data).__name__}")
+        missing = [k for k in CAMERA_FIELDS if k not in data]
+        extra = sorted(str(k) for k in set(data) - set(CAMERA_FIELDS))
+        if missing or extra:
+            raise CameraModelError(f"camera keys must be exactly {list(CAMERA_FIELDS)}; missing "
+                                   f"{missing}, unexpected {extra}")
+        values = {}
+        for k in CAMERA_FIELDS:
+            v = data[k]
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise CameraModelError(f"camera {k} must be a finite number, got {v!r}")
+            if k in ("width", "height"):
+                if not (isinstance(v, int) or float(v).is_integer()) or not 1 <= v <= MAX_SENSOR_PX:
+                    raise CameraModelError(f"camera {k} must be an integer in [1, {MAX_SENSOR_PX}] px, "
+                                           f"got {v!r}")
+                v = int(v)
+            values[k] = v
+        if not (0 < values["fx"] < 1e6 and 0 < values["fy"] < 1e6):
+            raise CameraModelError(f"focal lengths must lie in (0, 1e6) px, got fx={values['fx']}, "
+                                   f"fy={values['fy']}")
+        for k, n in (("cx", "width"), ("cy", "height")):
+            if not -0.5 <= values[k] <= values[n] - 0.5:
+                raise CameraModelError(f"principal point {k} = {values[k]} px must lie on the "
+                                       f"{values[n]} px sensor (is it the right camera?)")
+        return cls(**values)
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> Camera:
+        """Load a camera file (JSON: exactly the :data:`CAMERA_FIELDS`, px and dimensionless)."""
+        return load_json_file(path, cls.from_dict, CameraModelError, "camera file")
+
+    def to_json(self, path: str | Path) -> None:
+        """Write the camera file (JSON, exactly the :data:`CAMERA_FIELDS`)."""
+        write_json(path, self.as_dict())
 
     @property
     def K(self) -> np.ndarray:
@@ -146,6 +200,12 @@ class Camera:
         xy = self.undistort_normalized(self.normalized_from_pixels(uv))
         d = np.concatenate([xy, np.ones(xy.shape[:-1] + (1,))], axis=-1)
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+#: The keys of a camera file, in order (the :class:`Camera` fields).
+CAMERA_FIELDS = tuple(f.name for f in fields(Camera))
+#: Largest sensor side accepted from a file (px): beyond it, a typo or a wrong file.
+MAX_SENSOR_PX = 20000
 
 
 @dataclass(frozen=True)

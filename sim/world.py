@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from delta.asbuilt import AsBuilt, rotation_xyz
 from delta.camera import BALL_RADIUS, CAMERA_PERIOD, Camera, CameraMount
 from delta.interfaces import Frame, ResolverReading, Window
 from delta.kinematics import ik
@@ -85,11 +86,18 @@ class WorldConfig:
     resolver : ResolverModel
         Quantisation and noise of the readings.
     camera : Camera
-        The camera (intrinsics and distortion; the software knows them exactly).
+        The true camera (intrinsics and distortion) the frames are rendered with.
+    onboard_camera : Camera or None
+        The camera model the onboard software is configured with, which
+        ``SimRobot.camera`` reports (a camera file, the datasheet); None: the
+        true ``camera`` (an oracle — today's default, where both are the datasheet).
     mount : CameraMount
         The design mount; the true offset is ``mount.offset + mount_deviation``.
     mount_deviation : tuple of 3 float
         True minus design camera offset (m, robot frame); known only here.
+    mount_rotation : tuple of 3 float
+        The camera's true rotation after the design one (rad): ``R_design @
+        delta.asbuilt.rotation_xyz(mount_rotation)``; known only here.
     steps_per_frame : int
         Physics steps per camera period (8: dt = 1.042 ms).
     home : tuple of 3 float
@@ -109,6 +117,8 @@ class WorldConfig:
     camera: Camera = field(default_factory=Camera.default)
     mount: CameraMount = field(default_factory=CameraMount)
     mount_deviation: tuple[float, float, float] = DEFAULT_MOUNT_DEVIATION
+    mount_rotation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    onboard_camera: Camera | None = None
     steps_per_frame: int = 8
     home: tuple[float, float, float] = DEFAULT_HOME
     ball_radius: float = BALL_RADIUS
@@ -126,6 +136,22 @@ class WorldConfig:
         dev = np.asarray(self.mount_deviation, float)
         if dev.shape != (3,) or not np.all(np.isfinite(dev)):
             raise SimError(f"mount_deviation must be 3 finite numbers (m), got {self.mount_deviation!r}")
+        rot = np.asarray(self.mount_rotation, float)
+        if rot.shape != (3,) or not np.all(np.isfinite(rot)):
+            raise SimError(f"mount_rotation must be 3 finite angles (rad), got {self.mount_rotation!r}")
+        onboard = self.onboard_camera
+        if onboard is not None and (onboard.width, onboard.height) != (self.camera.width,
+                                                                       self.camera.height):
+            raise SimError(f"the onboard camera model is {onboard.width}x{onboard.height} px but the "
+                           f"sensor is {self.camera.width}x{self.camera.height} px; use a camera file "
+                           "of this sensor")
+
+    @classmethod
+    def from_as_built(cls, robot: AsBuilt, onboard_camera: Camera | None = None,
+                      **kwargs) -> WorldConfig:
+        """The world of an as-built robot (true parameters, camera, ball radius, mount rotation)."""
+        return cls(params=robot.params, camera=robot.camera, ball_radius=robot.ball_radius,
+                   mount_rotation=robot.mount_rotation, onboard_camera=onboard_camera, **kwargs)
 
     @staticmethod
     def steps_for(time_step: float) -> int:
@@ -147,8 +173,11 @@ class WorldConfig:
 
     @property
     def true_mount(self) -> CameraMount:
-        """The mount as built (design rotation, true offset)."""
-        return CameraMount(self.mount.R_robot_cam, self.mount.offset + np.asarray(self.mount_deviation))
+        """The mount as built (true rotation, true offset)."""
+        R = self.mount.R_robot_cam
+        if any(self.mount_rotation):  # zeros: the design rotation itself, bit for bit
+            R = R @ rotation_xyz(self.mount_rotation)
+        return CameraMount(R, self.mount.offset + np.asarray(self.mount_deviation))
 
 
 class BoundaryGuard:
@@ -527,7 +556,7 @@ class SimRobot:
     Attributes
     ----------
     camera : Camera
-        The camera's intrinsics and distortion.
+        The camera model the onboard software was given (``WorldConfig.onboard_camera``).
     mount : CameraMount
         The *design* camera mount (the true offset differs; see :class:`Truth`).
     frame_period : float
@@ -536,7 +565,8 @@ class SimRobot:
 
     def __init__(self, world: World) -> None:
         self._world = world
-        self.camera = world.config.camera
+        cfg = world.config
+        self.camera = cfg.camera if cfg.onboard_camera is None else cfg.onboard_camera
         self.mount = world.config.mount
         self.frame_period = CAMERA_PERIOD
 

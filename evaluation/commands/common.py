@@ -7,6 +7,8 @@ import math
 from collections.abc import Callable
 
 from delta import DeltaParams
+from delta.asbuilt import AsBuilt
+from delta.camera import BALL_RADIUS, Camera
 from delta.jsonio import write_json
 from evaluation.outputs import OutputDir, OutputDirError, ensure_output_dir
 
@@ -38,6 +40,37 @@ def add_force_option(parser: argparse.ArgumentParser) -> None:
 
 #: A built-in set name or a parameter file's path -> DeltaParams.
 load_params = DeltaParams.load
+#: A built-in name or an as-built robot file (parameters + optional camera, ball_radius,
+#: mount_rotation) -> AsBuilt.
+load_as_built = AsBuilt.load
+#: ``--camera`` choices besides a camera file.
+CAMERA_CHOICES = ("datasheet", "as-built")
+
+
+def add_camera_options(parser: argparse.ArgumentParser) -> None:
+    """``--camera FILE|datasheet|as-built`` and ``--ball-radius R`` (what the onboard software uses)."""
+    parser.add_argument(
+        "--camera", default="datasheet", metavar="FILE.json|datasheet|as-built",
+        help="the camera model the onboard software uses: a camera file (e.g. calibrate-camera's "
+             "camera.json), datasheet (Camera.default(), the default) or as-built (the simulator's "
+             "true camera: an oracle, for diagnosis only)")
+    parser.add_argument(
+        "--ball-radius", type=float_in_range(1e-3, 0.2, "m"), default=None, metavar="R",
+        help=f"the ball's radius as measured (m; default: the datasheet's {BALL_RADIUS})")
+
+
+def onboard_camera(spec: str, robot: AsBuilt) -> Camera:
+    """The camera the software uses for ``--camera spec`` (``as-built`` reads the truth: oracle)."""
+    if spec == "datasheet":
+        return Camera.default()
+    if spec == "as-built":
+        return robot.camera
+    return Camera.from_json(spec)
+
+
+def onboard_radius(value: float | None) -> float:
+    """The ball radius the software uses (m): ``--ball-radius`` or the datasheet's."""
+    return BALL_RADIUS if value is None else float(value)
 
 
 def finite_float(text: str) -> float:

@@ -1,0 +1,204 @@
+"""The camera-calibration workflow as one library call: :func:`calibrate_camera`.
+
+The in-hand camera of the as-built robot sees a printed chessboard lying
+below the workspace. A Delta platform only translates, so every view of one
+board placement has the same orientation — and views of parallel planes alone
+cannot separate the focal length from the distance (Zhang's method needs
+several plane orientations). As on a real robot, the board is therefore laid
+down in several tilted placements (:data:`PLACEMENTS`) and, for each, the robot
+visits random poses above it (planned with the *nominal* kinematics, as the
+onboard software would).
+
+Each view is rendered by :func:`sim.board.render_board` through the *true*
+camera (intrinsics, distortion), the true kinematics and the true mount
+(offset and rotation), with sensor noise like every other frame. The robot's
+physics is not stepped: the extrinsics of each view are free unknowns of the
+calibration, so only the camera pose matters, and the analytic one is what a
+settled platform reaches (to ~0.002 mm, see docs/ARCHITECTURE.md).
+
+The onboard half (:mod:`calibration.camera`) sees the images, the board's
+printed geometry and the datasheet camera as a start — nothing else. The
+truth is read here only to score the result (``camera_report.json``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from calibration.camera import DEFAULT_FLAGS, STD_NAMES, CameraFit, calibrate_views, detect_corners
+from delta.asbuilt import AsBuilt, rotation_xyz
+from delta.camera import Camera
+from delta.errors import RobotenisError, UnreachablePoseError
+from delta.kinematics import fk, ik
+from delta.params import DeltaParams
+from sim.board import Chessboard, render_board
+from sim.sensor import NOISE_SIGMA
+from sim.world import WorldConfig
+
+#: Board placements (degrees about the robot's x, y, z): flat and tilted by
+#: 30 degrees four ways, each turned a little about the vertical.
+PLACEMENTS = ((0.0, 0.0, 5.0), (30.0, 0.0, -10.0), (-30.0, 0.0, 15.0), (0.0, 30.0, 10.0),
+              (0.0, -30.0, -15.0))
+#: Where the board's corner grid is centred (m, robot frame): under the workspace centre.
+BOARD_CENTRE = (0.0, 0.0, 1.40)
+MAX_VIEWS = 500
+
+
+class CameraCalibrationConfigError(RobotenisError):
+    """A camera-calibration configuration that cannot run."""
+
+
+@dataclass(frozen=True)
+class CameraCalibrationConfig:
+    """Everything a camera calibration depends on (SI units).
+
+    Attributes
+    ----------
+    robot : AsBuilt
+        The as-built robot (true camera, mount, kinematics) to simulate.
+    nominal : DeltaParams
+        The kinematics the poses are planned with.
+    datasheet : Camera
+        The starting camera (and the sensor size).
+    views : int
+        Views per board placement.
+    seed : int
+        Seeds the poses and the sensor noise.
+    board : Chessboard
+    depth_range : (2,) m
+        Camera-to-board-centre distance along the optical axis.
+    lateral : float
+        Board centre's largest offset from the optical axis (m), so that the
+        corners cover the image (distortion is largest at the edges).
+    noise_sigma : float
+        Sensor read noise (grey levels), as the ball's frames.
+    """
+
+    robot: AsBuilt = field(default_factory=AsBuilt)
+    nominal: DeltaParams = field(default_factory=DeltaParams.nominal)
+    datasheet: Camera = field(default_factory=Camera.default)
+    views: int = 8
+    seed: int = 0
+    board: Chessboard = field(default_factory=Chessboard)
+    depth_range: tuple[float, float] = (0.36, 0.52)
+    lateral: float = 0.07
+    noise_sigma: float = NOISE_SIGMA
+    flags: int = DEFAULT_FLAGS
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.views, int) or not 2 <= self.views * len(PLACEMENTS) <= MAX_VIEWS:
+            raise CameraCalibrationConfigError(
+                f"views per placement must be an integer in [1, {MAX_VIEWS // len(PLACEMENTS)}], got "
+                f"{self.views!r}")
+        lo, hi = self.depth_range
+        if not (0.1 <= lo < hi <= 2.0):
+            raise CameraCalibrationConfigError(f"depth range must satisfy 0.1 <= LO < HI <= 2 m, got "
+                                               f"{lo} {hi}")
+        if not (math.isfinite(self.lateral) and 0 <= self.lateral <= 0.5):
+            raise CameraCalibrationConfigError(f"lateral offset must lie in [0, 0.5] m, got {self.lateral}")
+
+
+@dataclass(frozen=True, eq=False)
+class CameraCalibrationRun:
+    """The outcome: the calibrated camera (``camera.json``) and the report (``camera_report.json``)."""
+
+    camera: Camera
+    fit: CameraFit
+    report: dict
+
+
+def plan_views(config: CameraCalibrationConfig, rng: np.random.Generator):
+    """Per view: (placement index, joint target q (rad), board rotation R_world_board).
+
+    The camera's design pose puts the board centre at a random depth and
+    lateral offset; the platform position follows through the design mount
+    and the *nominal* inverse kinematics (poses out of reach are redrawn).
+    """
+    design = WorldConfig().mount
+    centre = np.asarray(BOARD_CENTRE)
+    out = []
+    for p, angles in enumerate(PLACEMENTS):
+        R_wb = rotation_xyz(np.radians(angles))
+        n = 0
+        for _ in range(200 * config.views):
+            if n == config.views:
+                break
+            depth = rng.uniform(*config.depth_range)
+            lat = rng.uniform(-config.lateral, config.lateral, 2)
+            # Camera centre such that the board centre sits at (lat, depth) in the camera frame.
+            cam = centre - design.R_robot_cam @ np.array([lat[0], lat[1], depth])
+            P = cam - design.offset
+            try:
+                q = ik(config.nominal, P)
+            except UnreachablePoseError:
+                continue
+            out.append((p, q, R_wb))
+            n += 1
+        else:
+            raise CameraCalibrationConfigError(f"could not place {config.views} camera poses above "
+                                               f"board placement {p}; narrow the depth range")
+    return out
+
+
+def calibrate_camera(config: CameraCalibrationConfig) -> CameraCalibrationRun:
+    """Render the views, detect the corners, calibrate, score against the true camera."""
+    t0 = time.perf_counter()
+    pose_seq, noise_seq = np.random.SeedSequence([config.seed, 11]).spawn(2)
+    plan = plan_views(config, np.random.default_rng(pose_seq))
+    noise_rng = np.random.default_rng(noise_seq)
+    truth = config.robot
+    mount = WorldConfig.from_as_built(truth).true_mount  # scoring and rendering only
+    board = config.board
+    centre = np.asarray(BOARD_CENTRE)
+    views, reasons = [], {}
+    t_render = t_detect = 0.0
+    for k, (_p, q, R_wb) in enumerate(plan):
+        t_wb = centre - R_wb @ board.centre
+        P = fk(truth.params, q)  # the platform as built (it only translates)
+        ta = time.perf_counter()
+        image = render_board(truth.camera, board, mount.R_robot_cam, P + mount.offset, R_wb, t_wb,
+                             noise_rng, config.noise_sigma)
+        tb = time.perf_counter()
+        corners, why = detect_corners(image, board.inner)
+        t_render += tb - ta
+        t_detect += time.perf_counter() - tb
+        views.append(corners)
+        if why:
+            reasons[k] = why
+    tc = time.perf_counter()
+    fit = calibrate_views(board.corners(), views, config.datasheet, flags=config.flags, reasons=reasons)
+    t_fit = time.perf_counter() - tc
+    report = _report(config, fit, len(plan))
+    report["timings_s"] = {"render": t_render, "detect": t_detect, "calibrate": t_fit,
+                           "total": time.perf_counter() - t0}
+    return CameraCalibrationRun(camera=fit.camera, fit=fit, report=report)
+
+
+def _report(config: CameraCalibrationConfig, fit: CameraFit, n_views: int) -> dict:
+    truth, est, sheet = config.robot.camera, fit.camera, config.datasheet
+    rows = {}
+    for name in STD_NAMES:
+        t, e, s = getattr(truth, name), getattr(est, name), fit.std[name]
+        rows[name] = {"truth": t, "estimate": e, "datasheet": getattr(sheet, name), "std": s,
+                      "error": e - t, "error_over_std": (e - t) / s if s > 0 else None}
+    within = all(abs(rows[n]["error"]) <= 3 * rows[n]["std"] for n in ("fx", "fy", "cx", "cy"))
+    return {
+        "views": n_views, "views_used": len(fit.used),
+        "rejected": [{"view": i, "reason": why} for i, why in fit.rejected],
+        "rms_reprojection_px": fit.rms,
+        "view_rms_px": {"median": float(np.median(fit.view_rms)), "max": float(np.max(fit.view_rms))},
+        "parameters": rows,
+        "focal_and_principal_point_within_3_sigma": bool(within),
+        "settings": {"seed": config.seed, "views_per_placement": config.views,
+                     "placements_deg": [list(p) for p in PLACEMENTS],
+                     "board": {"inner_corners": list(config.board.inner),
+                               "square_m": config.board.square},
+                     "depth_range_m": list(config.depth_range), "lateral_m": config.lateral,
+                     "noise_sigma": config.noise_sigma, "k3": "fixed at the datasheet value"},
+        "note": "truth, error and error_over_std are scoring (simulation only); the calibration "
+                "itself saw only the images, the board geometry and the datasheet camera",
+    }

@@ -1,0 +1,72 @@
+"""``robotenis calibrate-camera``: chessboard calibration of the in-hand camera on the simulator.
+
+The in-hand camera of the as-built robot ``--robot`` sees a printed chessboard
+laid down in five placements (flat and tilted 30 degrees four ways) from
+``--views`` robot poses each; OpenCV finds the corners and calibrates the
+intrinsics and distortion (k3 held at 0), starting from the datasheet camera.
+
+Writes to ``--out DIR``: ``camera.json`` (a camera file: exactly the fields
+fx, fy, cx, cy, width, height, k1, k2, p1, p2, k3 — give it to ``calibrate``,
+``track`` or ``reproduce`` as ``--camera``) and ``camera_report.json`` (RMS
+reprojection error, estimate vs the simulator's true camera, standard
+deviations, views rejected and why, timings).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from evaluation.calibrate_camera import MAX_VIEWS, PLACEMENTS, CameraCalibrationConfig, calibrate_camera
+from evaluation.commands.common import (
+    OutputDir,
+    add_force_option,
+    add_seed_option,
+    int_in_range,
+    load_as_built,
+    load_params,
+    write_json,
+)
+
+OUTPUTS = ("camera.json", "camera_report.json")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("calibrate-camera", help="chessboard calibration of the in-hand camera",
+                       description=__doc__.split("\n\n")[1] if __doc__ else None)
+    p.add_argument("--robot", default="table1", metavar="FILE.json|nominal|table1|ideal-camera",
+                   help="the as-built robot (parameters, and optionally camera, ball_radius, "
+                        "mount_rotation; default: table1 with the default as-built camera)")
+    p.add_argument("--nominal", default="nominal", metavar="FILE.json|nominal",
+                   help="the kinematics the poses are planned with (default: nominal)")
+    n_max = MAX_VIEWS // len(PLACEMENTS)
+    p.add_argument("--views", type=int_in_range(1, n_max), default=8,
+                   help=f"views per board placement ({len(PLACEMENTS)} placements), 1-{n_max} "
+                        "(default: 8)")
+    add_seed_option(p)
+    p.add_argument("--out", type=Path, default=Path("camera_out"), metavar="DIR",
+                   help="output directory (default: camera_out)")
+    add_force_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    config = CameraCalibrationConfig(robot=load_as_built(args.robot), nominal=load_params(args.nominal),
+                                     views=args.views, seed=args.seed)
+    output = OutputDir(args.out, OUTPUTS, args.force, "calibrate-camera")  # checked before the work
+    run_ = calibrate_camera(config)
+    with output as stage:
+        run_.camera.to_json(stage / "camera.json")
+        write_json(stage / "camera_report.json", run_.report)
+    r = run_.report
+    par = r["parameters"]
+    print(f"camera calibrated from {r['views_used']} of {r['views']} views "
+          f"({len(r['rejected'])} rejected): RMS reprojection {r['rms_reprojection_px']:.4f} px")
+    for name in ("fx", "fy", "cx", "cy"):
+        row = par[name]
+        print(f"  {name} {row['estimate']:.3f} px ± {row['std']:.3f} (truth {row['truth']:.3f}, "
+              f"error {row['error']:+.3f} = {row['error_over_std']:+.2f} sigma)")
+    print(f"wall time {r['timings_s']['total']:.2f} s")
+    print(f"camera: {args.out / 'camera.json'}")
+    print(f"report: {args.out / 'camera_report.json'}")
+    return 0

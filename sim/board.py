@@ -1,0 +1,168 @@
+"""A planar chessboard seen by the in-hand camera: an analytic image through the true lens.
+
+Why analytic and not a textured PyBullet plane: the tiny renderer samples a
+texture at one point per pixel with its own pixel-centre convention (off by up
+to ~1 px, see :data:`sim.tiny_render.TINY_PIXEL_OFFSET`) and no anti-aliasing,
+so a textured board's corners would carry aliasing errors of ~0.1 px — as large
+as the accuracy a chessboard calibration must show. Here, as for the ball's
+impostor (:mod:`sim.ball_conic`), the image is computed from the geometry:
+
+1. every sensor pixel centre is mapped to its ideal (undistorted) normalised
+   coordinates through the *true* camera's Brown model (Newton inversion, one
+   map per camera model), its ray intersected with the board plane;
+2. the board's brightness there is the chessboard pattern box-filtered over
+   the pixel's footprint on the board: the dark squares' indicator is
+   separable, ``(in(s) in(t) - w(s) w(t)) / 2`` with ``w`` the square wave, so
+   its box filter over the footprint's extent along each board axis is exact
+   from the antiderivatives; a box filter keeps each inner corner at the
+   saddle of the image;
+3. a Gaussian blur of :data:`BLUR_SIGMA` px (a slightly defocused lens; being
+   symmetric, it does not move the saddles), then the sensor's grey levels and
+   read noise (:class:`sim.sensor.SensorModel`) as every other frame.
+
+Cost: ~40 ms for a 640x480 frame (after a one-off ~0.3 s map per camera).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import gaussian_filter
+
+from delta.camera import Camera
+from sim.errors import RenderError
+from sim.sensor import NOISE_SIGMA, SensorModel
+
+#: Lens blur of the board's image (px, Gaussian sigma), like the ball's rim ramp (0.4-0.95 px):
+#: sharper, and cornerSubPix's own bias on the aliased saddle grows (0.03 px RMS at 1.0,
+#: 0.05 at 0.6, measured on noiseless renders).
+BLUR_SIGMA = 1.0
+#: Grey levels of the black squares and of the white squares / plate.
+DARK_LEVEL, LIGHT_LEVEL = 30.0, 210.0
+#: Brightness of what lies beyond the plate (0 = dark squares' level, 1 = white).
+BACKDROP = 0.17
+
+_RAY_MAPS: dict[Camera, np.ndarray] = {}
+
+
+@dataclass(frozen=True)
+class Chessboard:
+    """A printed chessboard on a white plate (SI units).
+
+    ``inner`` = (columns, rows) of inner corners (OpenCV's ``patternSize``),
+    ``square`` the square side (m), ``margin`` the white border around the
+    squares (m). Board frame: origin at the first inner corner, x along a row
+    of corners, y down the columns, z = x × y (the plate's normal); the
+    squares occupy ``[-square, columns*square] x [-square, rows*square]``.
+    """
+
+    inner: tuple[int, int] = (9, 6)
+    square: float = 0.025
+    margin: float = 0.02
+
+    def __post_init__(self) -> None:
+        c, r = self.inner
+        if not (isinstance(c, int) and isinstance(r, int) and c >= 2 and r >= 2 and c != r):
+            raise RenderError(f"inner corners must be two different integers >= 2 (an asymmetric "
+                              f"board has a defined orientation), got {self.inner!r}")
+        if not (0 < self.square < 1 and 0 <= self.margin < 1):
+            raise RenderError(f"square (m) must lie in (0, 1) and margin in [0, 1), got "
+                              f"{self.square}, {self.margin}")
+
+    def corners(self) -> np.ndarray:
+        """Inner corners in the board frame (m), shape (columns*rows, 3), x fastest (OpenCV's order)."""
+        c, r = self.inner
+        j, i = np.mgrid[0:r, 0:c]
+        return np.stack([i.ravel() * self.square, j.ravel() * self.square, np.zeros(c * r)], axis=1)
+
+    @property
+    def centre(self) -> np.ndarray:
+        """The centre of the corner grid in the board frame (m), shape (3,)."""
+        c, r = self.inner
+        return np.array([(c - 1) * self.square / 2, (r - 1) * self.square / 2, 0.0])
+
+
+def ray_map(camera: Camera) -> np.ndarray:
+    """Ideal normalised coordinates (x, y) of every sensor pixel centre, shape (H, W, 2) (cached)."""
+    m = _RAY_MAPS.get(camera)
+    if m is None:
+        v, u = np.mgrid[0:camera.height, 0:camera.width].astype(float)
+        m = camera.undistort_normalized(camera.normalized_from_pixels(np.stack([u, v], axis=-1)))
+        m.setflags(write=False)
+        _RAY_MAPS[camera] = m
+    return m
+
+
+def _triangle(s: np.ndarray) -> np.ndarray:
+    """Antiderivative of the square wave (-1)^floor(s) (one square = 1): 0 at even integers."""
+    return 1.0 - np.abs(np.mod(s, 2.0) - 1.0)
+
+
+def _box(s: np.ndarray, w: np.ndarray, lo: float, hi: float, wave: bool) -> np.ndarray:
+    """The box filter over [s - w/2, s + w/2] of 1 (or the square wave) on [lo, hi], 0 outside.
+
+    Exact, from the antiderivative: (F(s + w/2) - F(s - w/2)) / w.
+    """
+    w = np.maximum(w, 1e-9)
+    a, b = np.clip(s - w / 2, lo, hi), np.clip(s + w / 2, lo, hi)
+    if wave:
+        return (_triangle(b) - _triangle(a)) / w
+    return (b - a) / w
+
+
+def board_brightness(camera: Camera, board: Chessboard, R_world_cam: np.ndarray, t_world_cam: np.ndarray,
+                     R_world_board: np.ndarray, t_world_board: np.ndarray) -> np.ndarray:
+    """Noiseless brightness (0 dark squares .. 1 white), float32, shape (height, width).
+
+    Camera pose: OpenCV axes ``R_world_cam`` (3x3), optical centre
+    ``t_world_cam`` (m); board pose ``R_world_board``, ``t_world_board`` (its
+    first inner corner, m). Pixels whose ray misses the plate's front side see
+    the backdrop.
+
+    Raises
+    ------
+    RenderError
+        If the camera is behind the board's plane or on it.
+    """
+    R_wc, t_wc = np.asarray(R_world_cam, float), np.asarray(t_world_cam, float)
+    R_wb, t_wb = np.asarray(R_world_board, float), np.asarray(t_world_board, float)
+    # Everything in the board frame: camera centre o, ray directions d.
+    R_bc = R_wb.T @ R_wc
+    o = R_wb.T @ (t_wc - t_wb)
+    if abs(o[2]) < 1e-6:
+        raise RenderError("the camera lies in the board's plane: nothing to see")
+    xy = ray_map(camera)
+    d = xy[..., 0:1] * R_bc[:, 0] + xy[..., 1:2] * R_bc[:, 1] + R_bc[:, 2]  # (H, W, 3)
+    lam = -o[2] / d[..., 2]
+    hit = lam > 0
+    lam = np.where(hit, lam, 0.0)
+    sq = board.square
+    s = (o[0] + lam * d[..., 0]) / sq  # board coordinates in squares
+    t = (o[1] + lam * d[..., 1]) / sq
+    # The pixel's footprint along each board axis (squares), from the neighbouring pixels.
+    ws = np.abs(np.gradient(s, axis=1)) + np.abs(np.gradient(s, axis=0))
+    wt = np.abs(np.gradient(t, axis=1)) + np.abs(np.gradient(t, axis=0))
+    c, r = board.inner
+    # Squares on [0, c + 1] x [0, r + 1] in these shifted coordinates; the plate m beyond.
+    s, t, m = s + 1.0, t + 1.0, board.margin / sq
+    plate = _box(s, ws, -m, c + 1 + m, False) * _box(t, wt, -m, r + 1 + m, False) * hit
+    # Dark squares where (-1)^floor(s) (-1)^floor(t) = -1: indicator (in - wave_s wave_t) / 2,
+    # separable, so its box filter is the product of the per-axis box filters.
+    dark = 0.5 * (_box(s, ws, 0, c + 1, False) * _box(t, wt, 0, r + 1, False)
+                  - _box(s, ws, 0, c + 1, True) * _box(t, wt, 0, r + 1, True)) * hit
+    value = BACKDROP + (1.0 - BACKDROP) * plate - dark
+    return gaussian_filter(value, BLUR_SIGMA, mode="nearest").astype(np.float32)
+
+
+def render_board(camera: Camera, board: Chessboard, R_world_cam, t_world_cam, R_world_board,
+                 t_world_board, rng: np.random.Generator | None,
+                 noise_sigma: float = NOISE_SIGMA) -> np.ndarray:
+    """The sensor image (uint8 grey, (height, width)) of the board, with read noise from ``rng``.
+
+    See :func:`board_brightness`; ``rng`` None gives the noiseless image.
+    """
+    brightness = board_brightness(camera, board, R_world_cam, t_world_cam, R_world_board, t_world_board)
+    sensor = SensorModel(noise_sigma, DARK_LEVEL, LIGHT_LEVEL)
+    full = tuple(slice(0, n) for n in brightness.shape)
+    return sensor.grey(brightness.shape, full, brightness, rng)
