@@ -105,13 +105,13 @@ def calibrate_views(board_points: np.ndarray, views: list[np.ndarray | None], gu
     rejected = [(i, reasons.get(i, "no corners")) for i, v in enumerate(views) if v is None]
     used = [i for i, v in enumerate(views) if v is not None]
     size = (guess.width, guess.height)
-    obj_all = np.asarray(board_points, np.float32)
+    obj_all = np.asarray(board_points, np.float64)  # float32 would round corners to ~3e-5 px
     for _attempt in range(2):
         if len(used) < min_views:
             raise CameraCalibrationError(f"only {len(used)} usable chessboard views (need at least "
                                          f"{min_views}); use more poses or check the board is in view")
         obj = [obj_all] * len(used)
-        img = [np.asarray(views[i], np.float32).reshape(-1, 1, 2) for i in used]
+        img = [np.asarray(views[i], np.float64).reshape(-1, 1, 2) for i in used]
         rms, K, dist, rvecs, tvecs, std, per_view = _fit(obj, img, size, guess, flags)
         limit = OUTLIER_FACTOR * float(np.median(per_view))
         bad = [i for i, e in zip(used, per_view, strict=True) if e > limit]

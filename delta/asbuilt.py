@@ -16,11 +16,17 @@ The as-built robot file (``--robot FILE.json``) carries the six parameter keys
                     ``R_design @ Rx(ax) @ Ry(ay) @ Rz(az)``
 
 Absent keys take the realistic defaults below (:data:`AS_BUILT_CAMERA`,
-:data:`AS_BUILT_BALL_RADIUS`, :data:`AS_BUILT_MOUNT_ROTATION`). The built-in
-names ``nominal``, ``table1`` (alias ``as-built``) give those parameter sets
-with the same defaults; ``ideal-camera`` is ``table1`` with the datasheet
-camera, radius and mount — the simulator as it was before the as-built camera
-existed (the software's datasheet values are then exact).
+:data:`AS_BUILT_BALL_RADIUS`, :data:`AS_BUILT_MOUNT_ROTATION`); the built-in
+name ``table1-real`` is ``table1`` with them (the same as a file holding only
+table1's six keys).
+
+The built-in names ``nominal``, ``table1`` (alias ``as-built``) and
+``ideal-camera`` (= ``table1``) keep the simulator as it was before the
+as-built camera existed: the datasheet camera, radius and mount are exact, so
+every command's default numbers are unchanged. (A default with the realistic
+mount rotation would make the default calibration meaningless until the mount
+rotation is identified with the kinematics: 0.04 degrees about the optical
+axis already costs ~1 mm of held-out error.)
 """
 
 from __future__ import annotations
@@ -56,6 +62,8 @@ AS_BUILT_MOUNT_ROTATION = (math.radians(0.3), math.radians(-0.2), math.radians(0
 MAX_MOUNT_ROTATION = math.radians(10.0)
 BALL_RADIUS_RANGE = (1e-3, 0.2)
 KEYS = (*FIELDS, "camera", "ball_radius", "mount_rotation")
+#: Built-in as-built robots: the ideal-camera ones and table1 with the realistic defaults.
+BUILTINS = ("nominal", "table1", "as-built", "ideal-camera", "table1-real")
 
 
 def rotation_xyz(angles) -> np.ndarray:
@@ -111,11 +119,14 @@ class AsBuilt:
 
     @classmethod
     def load(cls, spec: str | Path) -> AsBuilt:
-        """A built-in name (``nominal``, ``table1``, ``as-built``, ``ideal-camera``) or a robot file."""
-        if str(spec) == "ideal-camera":
+        """A built-in name (see :data:`BUILTINS`) or a robot file's path."""
+        name = str(spec)
+        if name == "ideal-camera":
             return cls.ideal()
-        if str(spec) in ("nominal", "table1", "as-built"):
-            return cls(DeltaParams.builtin(str(spec)))
+        if name == "table1-real":
+            return cls(DeltaParams.table1())
+        if name in ("nominal", "table1", "as-built"):
+            return cls.ideal(DeltaParams.builtin(name))
         return cls.from_json(spec)
 
     @classmethod

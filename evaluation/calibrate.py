@@ -28,7 +28,8 @@ from calibration.observability import analyse, observability_text
 from calibration.poses import DEFAULT_BALL, select_poses
 from calibration.report import build_report, heldout_errors, report_markdown, write_outputs
 from calibration.solver import SOLVERS, WEIGHTS, CalibrationResult, solve
-from delta.camera import Camera, CameraMount
+from delta.asbuilt import AsBuilt, robot_from
+from delta.camera import BALL_RADIUS, Camera, CameraMount
 from delta.errors import RobotenisError
 from delta.kinematics import fk, ik
 from delta.params import DeltaParams
@@ -55,9 +56,17 @@ class CalibrateConfig:
 
     Attributes
     ----------
-    robot : DeltaParams or None
+    robot : AsBuilt, DeltaParams or None
         The as-built robot: simulated when capturing, the truth to score
-        against when re-solving stored data (``None``: no scoring).
+        against when re-solving stored data (``None``: no scoring). A bare
+        ``DeltaParams`` is the ideal-camera robot (datasheet camera, radius
+        and mount: the simulator before the as-built camera existed).
+    camera : Camera or None
+        The camera model the onboard software uses — pose planning, vision —
+        (a camera file, the datasheet); None: the simulator's true camera (an
+        oracle, for diagnosis only).
+    ball_radius : float
+        The ball radius the onboard software uses (m, as measured).
     nominal : DeltaParams
         Start of the solver and the basis of pose planning.
     poses, images : int
@@ -79,7 +88,9 @@ class CalibrateConfig:
         Step the physics and render every frame (no static-scene shortcuts).
     """
 
-    robot: DeltaParams | None = field(default_factory=DeltaParams.table1)
+    robot: AsBuilt | DeltaParams | None = field(default_factory=DeltaParams.table1)
+    camera: Camera | None = field(default_factory=Camera.default)
+    ball_radius: float = BALL_RADIUS
     nominal: DeltaParams = field(default_factory=DeltaParams.nominal)
     poses: int = 300
     images: int = 500
@@ -107,6 +118,10 @@ class CalibrateConfig:
                 raise CalibrateConfigError(f"unknown {name} {value!r}; choose one of {list(choices)}")
         if len(self.ball) != 3 or not all(math.isfinite(v) for v in self.ball):
             raise CalibrateConfigError(f"ball must be 3 finite coordinates (m), got {self.ball!r}")
+        if self.camera is not None and not isinstance(self.camera, Camera):
+            raise CalibrateConfigError(f"camera must be a Camera or None, got {self.camera!r}")
+        if not (isinstance(self.ball_radius, float | int) and 1e-3 <= self.ball_radius <= 0.2):
+            raise CalibrateConfigError(f"ball_radius must lie in [0.001, 0.2] m, got {self.ball_radius!r}")
         lo, hi = self.distance_range
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
             raise CalibrateConfigError(f"distance range must satisfy 0 <= LO < HI (m), got {lo} {hi}")
@@ -169,12 +184,13 @@ def calibrate(config: CalibrateConfig, *, data: CalibrationData | None = None,
     ball = np.asarray(config.ball, float)
     timings: dict = {}
     info: dict = {}
-    truth = config.robot
+    as_built = robot_from(config.robot) if config.robot is not None else None
+    truth = as_built.params if as_built is not None else None  # scoring only
     captured = data is None
     if captured:
-        if truth is None:
+        if as_built is None:
             raise CalibrateConfigError("capturing needs the as-built robot to simulate")
-        data, info = _capture(config, truth, ball, progress)
+        data, info = _capture(config, as_built, ball, progress)
         timings["capture_wall_s"] = info["capture_wall_s"]
     weights = config.weights
     if weights == "spread" and np.any(np.einsum("kii->k", data.c_cov) <= 0):
@@ -184,13 +200,18 @@ def calibrate(config: CalibrateConfig, *, data: CalibrationData | None = None,
     res = solve(data, config.nominal, solver=config.solver, weights=weights)
     timings["solve_s"] = res.solve_time
     obs = analyse(data, res.params, res.P0)
-    heldout = (_heldout(config.nominal, truth, res.params, config.seed, config.heldout, ball)
+    # The held-out poses are chosen with the datasheet camera whatever the software uses,
+    # so that runs with different cameras are scored on the same poses.
+    heldout = (_heldout(config.nominal, truth, res.params, config.seed, config.heldout, ball,
+                        Camera.default(), BALL_RADIUS)
                if truth is not None else None)
     settings = {"poses": data.n_poses, "images": int(np.median(data.n_images)), "seed": config.seed,
                 "solver": config.solver, "weights": weights, "data": data_source,
                 "ball_m": ball.tolist(), "method": config.method,
                 "distance_range_cm": [config.distance_range[0] * 1e2, config.distance_range[1] * 1e2],
-                "vision": config.vision if captured else None}
+                "vision": config.vision if captured else None,
+                "camera": "as-built (oracle)" if config.camera is None else config.camera.as_dict(),
+                "ball_radius_m": config.ball_radius}
     if info:
         settings["sim"] = {k: v for k, v in info.items() if k != "capture_wall_s"}
     vision_error = _vision_error(data, truth, info, ball) if info and truth is not None else None
@@ -203,23 +224,33 @@ def calibrate(config: CalibrateConfig, *, data: CalibrationData | None = None,
     return CalibrationRun(params=res.params, result=res, report=report, markdown=md, data=data)
 
 
-def _capture(config: CalibrateConfig, truth: DeltaParams, ball: np.ndarray,
+def _software_camera(config: CalibrateConfig, as_built: AsBuilt | None) -> Camera:
+    """The camera model the onboard software plans and measures with."""
+    if config.camera is not None:
+        return config.camera
+    return as_built.camera if as_built is not None else Camera.default()  # the oracle
+
+
+def _capture(config: CalibrateConfig, truth: AsBuilt, ball: np.ndarray,
              progress: Callable[[int], None] | None) -> tuple[CalibrationData, dict]:
     rng = np.random.default_rng(np.random.SeedSequence([config.seed, 1]))
-    poses = select_poses(config.nominal, rng, config.poses, camera=Camera.default(), mount=CameraMount(),
-                         ball=ball, distance_range=tuple(config.distance_range))
+    camera = _software_camera(config, truth)
+    poses = select_poses(config.nominal, rng, config.poses, camera=camera, mount=CameraMount(),
+                         ball=ball, distance_range=tuple(config.distance_range),
+                         radius=config.ball_radius)
     setup = SimSetup(truth=truth, ball=tuple(ball.tolist()), seed=config.seed,
                      static_render=not config.exact_sim, hold_physics=not config.exact_sim,
-                     vision=config.vision)
+                     vision=config.vision, camera=camera, ball_radius=config.ball_radius)
     settings = CaptureSettings(n_images=config.images, method=config.method)
     return capture_in_sim(setup, poses.q, settings, workers=config.workers, progress=progress)
 
 
 def _heldout(nominal: DeltaParams, truth: DeltaParams, calibrated: DeltaParams, seed: int, n: int,
-             ball: np.ndarray) -> dict:
+             ball: np.ndarray, camera: Camera, radius: float) -> dict:
     """Position accuracy on poses that took no part in the fit (scoring: reads the truth)."""
     rng_cal, rng_ws = (np.random.default_rng(s) for s in np.random.SeedSequence([seed, 7]).spawn(2))
-    region = select_poses(nominal, rng_cal, n, camera=Camera.default(), mount=CameraMount(), ball=ball)
+    region = select_poses(nominal, rng_cal, n, camera=camera, mount=CameraMount(), ball=ball,
+                          radius=radius)
     ws = sample_workspace(nominal, rng_ws, n, distance_range=(0.05, np.inf))
     sets = {"nominal": nominal, "calibrated": calibrated}
     return {"calibration region (fresh poses, same selection)": heldout_errors(sets, truth, region.q),
@@ -234,7 +265,7 @@ def _vision_error(data: CalibrationData, truth: DeltaParams, info: dict, ball: n
     the depth per metre of depth) is the part that acts like a scale error
     of the increments, which the calibration turns into length errors.
     """
-    mount = CameraMount(data.R_robot_cam, info["true_mount_offset"])
+    mount = CameraMount(info.get("true_mount_R", data.R_robot_cam), info["true_mount_offset"])
     c_true = mount.camera_from_robot(fk(truth, data.q), ball)
     err = data.c - c_true
     slope, _ = np.polyfit(c_true[:, 2], err[:, 2], 1)

@@ -39,6 +39,8 @@ import numpy as np
 
 from calibration.capture import CaptureSettings, capture, merge
 from calibration.data import CalibrationData
+from delta.asbuilt import AsBuilt, robot_from
+from delta.camera import BALL_RADIUS, Camera
 from delta.params import DeltaParams
 from evaluation.parallel import process_pool
 from sim.fastforward import HoldingWorld, StaticSceneRenderer
@@ -51,9 +53,14 @@ VISION_MODES = ("image", "oracle")
 
 @dataclass(frozen=True)
 class SimSetup:
-    """The simulated set-up of a calibration run (SI units)."""
+    """The simulated set-up of a calibration run (SI units).
 
-    truth: DeltaParams
+    ``truth`` is the as-built robot (a bare ``DeltaParams``: the ideal-camera
+    robot, :func:`delta.asbuilt.robot_from`); ``camera`` and ``ball_radius``
+    are what the onboard software uses (None: the true camera, an oracle).
+    """
+
+    truth: DeltaParams | AsBuilt
     ball: tuple[float, float, float]
     seed: int = 0
     static_render: bool = True
@@ -63,6 +70,8 @@ class SimSetup:
     #: from everything else; frames are then not rendered).
     vision: str = "image"
     world_kwargs: dict = field(default_factory=dict)
+    camera: Camera | None = None
+    ball_radius: float = BALL_RADIUS
 
     def __post_init__(self) -> None:
         if self.vision not in VISION_MODES:
@@ -75,7 +84,7 @@ def make_world(setup: SimSetup, task_seed: int):
     kwargs = dict(setup.world_kwargs)
     if setup.vision == "oracle":
         kwargs["render"] = False
-    config = WorldConfig(params=setup.truth, **kwargs)
+    config = WorldConfig.from_as_built(robot_from(setup.truth), onboard_camera=setup.camera, **kwargs)
     factory = StaticSceneRenderer if setup.static_render else None
     return cls(config, seed=task_seed, ball=np.asarray(setup.ball, float), renderer_factory=factory)
 
@@ -87,13 +96,14 @@ def _task(args) -> tuple[CalibrationData, dict]:
     try:
         measure = _oracle(world) if setup.vision == "oracle" else None
         data = capture(world.robot, q_targets, settings, index_offset=offset, measure=measure,
-                       allow_empty=True)
+                       ball_radius=setup.ball_radius, allow_empty=True)
         renderer = getattr(world, "_renderer", None)
         info = {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0, "sim_s": world.t,
                 "held_steps": int(getattr(world, "held_steps", 0)),
                 "steps": round(world.t / world.config.time_step),
                 "render_counts": dict(getattr(renderer, "counts", {})),
-                "true_mount_offset": world.truth.mount.offset.tolist()}
+                "true_mount_offset": world.truth.mount.offset.tolist(),
+                "true_mount_R": world.truth.mount.R_robot_cam.tolist()}
     finally:
         world.close()
     return data, info
@@ -160,5 +170,6 @@ def capture_in_sim(
             / max(1, sum(i["steps"] for i in infos)),
             "render_counts": {k: int(sum(i["render_counts"].get(k, 0) for i in infos))
                               for k in ("rendered", "reused", "blank", "passthrough")},
-            "true_mount_offset": infos[0]["true_mount_offset"]}
+            "true_mount_offset": infos[0]["true_mount_offset"],
+            "true_mount_R": infos[0]["true_mount_R"]}
     return data, info

@@ -18,7 +18,8 @@ from delta.errors import RobotenisError
 from evaluation.signals import Terminated, terminate_like_interrupt
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMANDS = ("reproduce", "study", "kinematics", "check-sim", "bench", "calibrate-camera", "calibrate", "track")
+COMMANDS = ("reproduce", "study", "kinematics", "check-sim", "bench", "calibrate-camera", "calibrate",
+            "track")
 
 
 def _version() -> str:

@@ -36,10 +36,14 @@ from evaluation.calibrate import (
 )
 from evaluation.commands.common import (
     OutputDir,
+    add_camera_options,
     add_force_option,
     finite_float,
     int_in_range,
+    load_as_built,
     load_params,
+    onboard_camera,
+    onboard_radius,
     seed_int,
 )
 
@@ -53,9 +57,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="kinematic calibration with the camera in hand (paper sections III-V.A)",
         description=__doc__.split("\n\n")[1] if __doc__ else None,
     )
-    p.add_argument("--robot", default=None, metavar="FILE.json|nominal|table1",
-                   help="the as-built robot to simulate (default: table1); with --data, the truth "
-                        "to score against (default: none)")
+    p.add_argument("--robot", default=None, metavar="FILE.json|table1|table1-real|...",
+                   help="the as-built robot to simulate: parameters and optionally camera, "
+                        "ball_radius, mount_rotation (absent keys: the realistic as-built defaults; "
+                        "table1-real: table1 with them); the built-ins table1 (default), nominal, "
+                        "ideal-camera have the datasheet camera; with --data, the truth to score "
+                        "against (default: none)")
     p.add_argument("--nominal", default="nominal", metavar="FILE.json|nominal",
                    help="the nominal parameters: start of the solver and pose planning (default: nominal)")
     p.add_argument("--poses", type=int_in_range(10, MAX_POSES), default=300,
@@ -93,6 +100,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--exact-sim", action="store_true",
                    help="step the physics and render every frame (no static-scene shortcuts; slower, "
                         "same numbers to measurement precision)")
+    add_camera_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_force_option(p)
     p.set_defaults(func=run)
@@ -121,14 +129,18 @@ def run(args: argparse.Namespace) -> int:
 def config_from_args(args: argparse.Namespace) -> CalibrateConfig:
     """The :class:`CalibrateConfig` the arguments describe (validated; files read here)."""
     if args.data is not None:
-        robot = load_params(args.robot) if args.robot is not None else None
+        robot = load_as_built(args.robot) if args.robot is not None else None
     else:
-        robot = load_params(args.robot or "table1")
+        robot = load_as_built(args.robot or "table1")
+    if args.camera == "as-built" and robot is None:
+        raise CalibrateConfigError("--camera as-built needs --robot (the simulator's true camera)")
+    camera = None if args.camera == "as-built" else onboard_camera(args.camera, robot)
     ball = DEFAULT_BALL if args.ball is None else np.asarray(args.ball) * 1e-3
     lo, hi = args.distance_range
     if not 0 <= lo < hi:
         raise CalibrateConfigError(f"--distance-range must satisfy 0 <= LO < HI (cm), got {lo} {hi}")
-    return CalibrateConfig(robot=robot, nominal=load_params(args.nominal), poses=args.poses,
+    return CalibrateConfig(robot=robot, camera=camera, ball_radius=onboard_radius(args.ball_radius, robot),
+                           nominal=load_params(args.nominal), poses=args.poses,
                            images=args.images, seed=args.seed, solver=args.solver, weights=args.weights,
                            method=args.method, vision=args.vision, ball=tuple(ball.tolist()),
                            distance_range=(lo * 1e-2, hi * 1e-2), heldout=args.heldout,

@@ -34,9 +34,10 @@ OUTPUTS = ("camera.json", "camera_report.json")
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("calibrate-camera", help="chessboard calibration of the in-hand camera",
                        description=__doc__.split("\n\n")[1] if __doc__ else None)
-    p.add_argument("--robot", default="table1", metavar="FILE.json|nominal|table1|ideal-camera",
+    p.add_argument("--robot", default="table1-real", metavar="FILE.json|table1|table1-real|...",
                    help="the as-built robot (parameters, and optionally camera, ball_radius, "
-                        "mount_rotation; default: table1 with the default as-built camera)")
+                        "mount_rotation; table1-real: table1 with the realistic as-built camera, radius and "
+                        "mount rotation, the default; table1/nominal/ideal-camera: the datasheet camera)")
     p.add_argument("--nominal", default="nominal", metavar="FILE.json|nominal",
                    help="the kinematics the poses are planned with (default: nominal)")
     n_max = MAX_VIEWS // len(PLACEMENTS)

@@ -6,7 +6,7 @@ import argparse
 import math
 from collections.abc import Callable
 
-from delta import DeltaParams
+from delta import DeltaParams, InvalidParamsError
 from delta.asbuilt import AsBuilt
 from delta.camera import BALL_RADIUS, Camera
 from delta.jsonio import write_json
@@ -55,8 +55,13 @@ def add_camera_options(parser: argparse.ArgumentParser) -> None:
              "camera.json), datasheet (Camera.default(), the default) or as-built (the simulator's "
              "true camera: an oracle, for diagnosis only)")
     parser.add_argument(
-        "--ball-radius", type=float_in_range(1e-3, 0.2, "m"), default=None, metavar="R",
-        help=f"the ball's radius as measured (m; default: the datasheet's {BALL_RADIUS})")
+        "--ball-radius", type=_radius, default=None, metavar="R|as-built",
+        help=f"the ball's radius as measured (m; default: the datasheet's {BALL_RADIUS}); as-built: "
+             "the simulator's true radius (an oracle, for diagnosis only)")
+
+
+def _radius(text: str) -> float | str:
+    return "as-built" if text == "as-built" else float_in_range(1e-3, 0.2, "m")(text)
 
 
 def onboard_camera(spec: str, robot: AsBuilt) -> Camera:
@@ -68,8 +73,12 @@ def onboard_camera(spec: str, robot: AsBuilt) -> Camera:
     return Camera.from_json(spec)
 
 
-def onboard_radius(value: float | None) -> float:
-    """The ball radius the software uses (m): ``--ball-radius`` or the datasheet's."""
+def onboard_radius(value: float | str | None, robot: AsBuilt | None = None) -> float:
+    """The ball radius the software uses (m): ``--ball-radius``, the datasheet's, or the truth's."""
+    if value == "as-built":
+        if robot is None:
+            raise InvalidParamsError("--ball-radius as-built needs --robot (the simulator's true ball)")
+        return robot.ball_radius
     return BALL_RADIUS if value is None else float(value)
 
 

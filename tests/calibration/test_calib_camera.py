@@ -1,0 +1,91 @@
+"""Camera calibration: the chessboard render is a real target, OpenCV's fit recovers the camera."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from calibration.camera import CameraCalibrationError, calibrate_views, detect_corners
+from delta.asbuilt import AS_BUILT_CAMERA, rotation_xyz
+from delta.camera import Camera
+from sim.board import Chessboard, render_board
+
+BOARD = Chessboard()
+
+
+def _pose(angles_deg, cam_xyz):
+    R_wb = rotation_xyz(np.radians(angles_deg))
+    t_wb = np.array([0.0, 0.0, 1.40]) - R_wb @ BOARD.centre
+    return np.eye(3), np.asarray(cam_xyz, float), R_wb, t_wb
+
+
+@pytest.mark.parametrize("angles, cam", [((25, -10, 17), (0.02, -0.01, 0.95)),
+                                         ((0, 30, 0), (-0.1, 0.05, 0.9)),
+                                         ((0, 0, 5), (0.05, 0.04, 1.0))])
+def test_corners_found_where_the_true_projection_puts_them(angles, cam):
+    R_wc, t_wc, R_wb, t_wb = _pose(angles, cam)
+    image = render_board(AS_BUILT_CAMERA, BOARD, R_wc, t_wc, R_wb, t_wb, np.random.default_rng(3))
+    corners, why = detect_corners(image, BOARD.inner)
+    assert why is None
+    P = (BOARD.corners() @ R_wb.T + t_wb - t_wc) @ R_wc
+    uv = AS_BUILT_CAMERA.project(P)
+    # OpenCV may number the corners from either end of an asymmetric board.
+    err = min((corners - uv, corners[::-1] - uv), key=lambda e: np.abs(e).max())
+    # Measured: 0.02-0.04 px RMS (cornerSubPix's bias on a 1 px blurred saddle, plus
+    # noise sigma 2.5 on a 180-level contrast); 0.15 px max leaves 2x margin.
+    assert np.abs(err).max() < 0.15
+    assert np.sqrt(np.mean(err**2)) < 0.06
+
+
+def test_board_out_of_view_is_reported_not_guessed():
+    R_wc, t_wc, R_wb, t_wb = _pose((0, 0, 0), (0.25, 0.0, 1.0))  # board mostly outside the image
+    image = render_board(AS_BUILT_CAMERA, BOARD, R_wc, t_wc, R_wb, t_wb, np.random.default_rng(0))
+    corners, why = detect_corners(image, BOARD.inner)
+    assert corners is None and "not found" in why
+
+
+def _exact_views(camera: Camera, n: int = 12):
+    rng = np.random.default_rng(5)
+    obj = BOARD.corners()
+    views = []
+    K, dist = camera.K, camera.dist_coeffs
+    for _ in range(n):
+        rvec = rng.uniform(-0.5, 0.5, 3)
+        tvec = np.array([rng.uniform(-0.1, 0.0), rng.uniform(-0.08, 0.0), rng.uniform(0.35, 0.55)])
+        uv, _ = cv2.projectPoints(obj, rvec, tvec, K, dist)
+        views.append(uv.reshape(-1, 2))
+    return views
+
+
+def test_calibration_on_exact_corners_recovers_the_camera():
+    views = _exact_views(AS_BUILT_CAMERA)
+    fit = calibrate_views(BOARD.corners(), views, Camera.default())
+    got, want = fit.camera, AS_BUILT_CAMERA
+    for name in ("fx", "fy", "cx", "cy"):
+        # Exact synthetic corners: the fit is limited by the solver's tolerance only.
+        assert abs(getattr(got, name) - getattr(want, name)) < 1e-6, name
+    for name in ("k1", "k2", "p1", "p2"):
+        assert abs(getattr(got, name) - getattr(want, name)) < 1e-8, name
+    assert fit.rms < 1e-6 and not fit.rejected
+
+
+def test_too_few_views_raise():
+    views = _exact_views(AS_BUILT_CAMERA, 3)
+    with pytest.raises(CameraCalibrationError, match="usable chessboard views"):
+        calibrate_views(BOARD.corners(), views + [None, None], Camera.default())
+
+
+def test_calibrate_camera_workflow_meets_its_figures():
+    from evaluation.calibrate_camera import CameraCalibrationConfig, calibrate_camera
+
+    run = calibrate_camera(CameraCalibrationConfig(views=6, seed=1))
+    rep = run.report
+    assert rep["rms_reprojection_px"] < 0.1
+    for name in ("fx", "fy", "cx", "cy"):
+        row = rep["parameters"][name]
+        assert abs(row["error"]) <= 3 * row["std"], (name, row)
+    assert rep["focal_and_principal_point_within_3_sigma"]
+    assert math.isclose(run.camera.fx, rep["parameters"]["fx"]["estimate"])
