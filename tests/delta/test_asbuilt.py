@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from delta.asbuilt import AS_BUILT_CAMERA, AS_BUILT_BALL_RADIUS, AsBuilt, rotation_xyz
+from delta.asbuilt import AS_BUILT_BALL_RADIUS, AS_BUILT_CAMERA, AsBuilt, rotation_xyz
 from delta.camera import BALL_RADIUS, CAMERA_FIELDS, Camera
 from delta.errors import CameraModelError, InvalidParamsError
 from delta.params import DeltaParams

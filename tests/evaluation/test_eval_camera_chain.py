@@ -21,7 +21,7 @@ TRUTH = replace(AsBuilt.load("table1-real"), mount_rotation=(0.0, 0.0, 0.0))
 class _OnlyTheInterface:
     """A robot that is nothing but :class:`delta.interfaces.RobotInterface`: no path to the truth."""
 
-    __slots__ = ("camera", "mount", "frame_period", "read_resolvers", "command_joints", "next_frame")
+    __slots__ = ("camera", "command_joints", "frame_period", "mount", "next_frame", "read_resolvers")
 
     def __init__(self, robot) -> None:
         for name in self.__slots__:
