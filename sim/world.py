@@ -39,6 +39,7 @@ camera sensor noise, so the same seed and the same calls give identical runs
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,6 +52,7 @@ from delta.workspace import JOINT_LIMITS
 from sim import trajectories
 from sim._pybullet import pb
 from sim.errors import MechanismError, SimError, UnreachableTrajectoryError
+from sim.faults import Fault, FaultInjector, parse_faults
 from sim.render import InHandCamera
 from sim.resolvers import ResolverModel
 from sim.robot import DeltaMechanism, MechanismSpec, configure_physics
@@ -249,13 +251,16 @@ class World:
 
     def __init__(self, config: WorldConfig | None = None, seed: int = 0,
                  ball: Trajectory | np.ndarray | None = None, renderer_factory=None,
-                 ball_standoff: float | None = trajectories.DEFAULT_STANDOFF) -> None:
+                 ball_standoff: float | None = trajectories.DEFAULT_STANDOFF,
+                 faults: str | Sequence[Fault] | None = None) -> None:
         self.config = config or WorldConfig()
         cfg = self.config
         resolver_seq, camera_seq = np.random.SeedSequence(seed).spawn(2)
         self._resolver_rng = np.random.default_rng(resolver_seq)
         self._camera_rng = np.random.default_rng(camera_seq)
         self._closed = True  # until connected: __del__ and close() are then no-ops
+        self._faults = None
+        injector = _injector(faults, seed)  # a bad SPEC raises before a client is opened
         self.client = pb.connect(pb.DIRECT)
         self._closed = False
         try:
@@ -289,6 +294,9 @@ class World:
                 self._ball = self._renderer.add_ball(cfg.ball_radius, DEFAULT_BALL)
             self.set_ball(DEFAULT_BALL if ball is None else ball, ball_standoff)
             self.mechanism.drive(self._theta_ref, [0.0, 0.0, 0.0])
+            self._faults = injector
+            if self._faults is not None:
+                self._faults.attach(self)
         except BaseException:
             self.close()
             raise
@@ -321,6 +329,11 @@ class World:
         self._ball_still = None if isinstance(ball, Trajectory) else traj.position(0.0)
         self._ball_placed = None
         self._ball_block_start, self._ball_block = -1, np.zeros((0, 3))
+
+    @property
+    def faults(self) -> FaultInjector | None:
+        """The fault injector (:mod:`sim.faults`), or None for a faultless world."""
+        return self._faults
 
     def close(self) -> None:
         """Disconnect the PyBullet client (idempotent)."""
@@ -431,6 +444,8 @@ class World:
         # PyBullet calls with positional arguments (cheaper to parse; this loop runs at 1 kHz).
         set_motors, step, client = pb.setJointMotorControlArray, pb.stepSimulation, self.client
         body, joints, mode, forces, kp, kd, _ = self.mechanism.drive_arguments()
+        if self._faults is not None:  # a weak motor (sim.faults "saturate")
+            forces = self._faults.motor_forces(self.t, forces)
         start = self._cmd_step
         # The three joints' ramps (rad, rad/s, rad), unrolled: this loop runs at 1 kHz.
         (q0, q1, q2), (v0, v1, v2), (o0, o1, o2) = self._cmd_q, self._cmd_qd, self._th0
@@ -502,23 +517,41 @@ class World:
                 or window.v0 + window.height > cfg.camera.height):
             raise SimError(f"window {window} does not fit the {cfg.camera.width}x{cfg.camera.height} "
                            "sensor")
+        if self._faults is not None:
+            return self._faults.next_frame(self, window)
         self.advance(cfg.steps_per_frame - self._steps % cfg.steps_per_frame)
         self._frame_index = self._steps // cfg.steps_per_frame
         reading = self.read_resolvers()
         return Frame(reading.t, self.render(window), window, reading.q, self._frame_index)
 
-    def render(self, window: Window | None = None) -> np.ndarray:
+    def render(self, window: Window | None = None, ball_position: np.ndarray | None = None,
+               camera_pose: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """The camera image of ``window`` now (ball and camera at their true poses), no stepping.
 
         uint8, shape (height, width); an empty (0, 0) array when rendering is off.
+        ``ball_position`` (m) and ``camera_pose`` (``R_world_cam``, ``t_world_cam``)
+        replace the true ones (exposure jitter, :mod:`sim.faults`).
         """
         if self._renderer is None:
             return np.zeros((0, 0), dtype=np.uint8)
-        if self._ball_still is None or self._ball_placed is not self._ball_still:
+        if ball_position is not None:
+            self._ball.move(ball_position)
+            self._ball_placed = None
+        elif self._ball_still is None or self._ball_placed is not self._ball_still:
             self._ball.move(self._ball_now())
             self._ball_placed = self._ball_still
-        R_wc, t_wc = self.camera_pose()
+        R_wc, t_wc = self.camera_pose() if camera_pose is None else camera_pose
         return self._renderer.render(R_wc, t_wc, window, self._camera_rng)
+
+
+def _injector(faults, seed: int) -> FaultInjector | None:
+    """The fault injector of a world, its generator independent of the noise streams."""
+    if faults is None or (not isinstance(faults, str) and not faults):
+        return None
+    parsed = parse_faults(faults) if isinstance(faults, str) else tuple(faults)
+    # spawn_key (2,): the third child of SeedSequence(seed), after the resolver
+    # and camera streams, which stay as they are without faults.
+    return FaultInjector(parsed, np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2,))))
 
 
 class SimRobot:
