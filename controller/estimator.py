@@ -246,6 +246,17 @@ class BallEstimator:
         S = self.kf.P[0:3, 0:3] + R
         return Innovation(y=y, S=S, nis=float(y @ np.linalg.solve(S, y)))
 
+    def innovation_at(self, t: float, z: np.ndarray, R: np.ndarray) -> Innovation:
+        """What an update with ``z`` at time ``t`` (s) would see; the state is not changed."""
+        self._require()
+        dt = max(float(t) - self.t, 0.0)
+        F = self.transition(dt)
+        x = F @ self.kf.x
+        P = F @ self.kf.P @ F.T + self.process_noise(dt)
+        y = np.asarray(z, dtype=float).reshape(3) - x[0:3, 0]
+        S = P[0:3, 0:3] + R
+        return Innovation(y=y, S=S, nis=float(y @ np.linalg.solve(S, y)))
+
     def update(self, z: np.ndarray, R: np.ndarray) -> Innovation:
         """Fuse a position measurement ``z`` (m, (3,)) with covariance ``R`` (m^2)."""
         inn = self.innovation(z, R)
@@ -330,6 +341,13 @@ class FiniteDifferenceEstimator:
     def innovation(self, z: np.ndarray, R: np.ndarray) -> Innovation:
         self._require()
         y = np.asarray(z, dtype=float).reshape(3) - self.position
+        S = self._R + np.asarray(R, dtype=float)
+        return Innovation(y=y, S=S, nis=float(y @ np.linalg.solve(S, y)))
+
+    def innovation_at(self, t: float, z: np.ndarray, R: np.ndarray) -> Innovation:
+        """What an update with ``z`` at time ``t`` (s) would see; the state is not changed."""
+        self._require()
+        y = np.asarray(z, dtype=float).reshape(3) - (self._z + self._v * (float(t) - self._t_meas))
         S = self._R + np.asarray(R, dtype=float)
         return Innovation(y=y, S=S, nis=float(y @ np.linalg.solve(S, y)))
 

@@ -24,6 +24,30 @@ Lost ball: with no valid measurement the filter coasts on its prediction for
 at most ``max_coast`` seconds; then the controller decelerates to a stop at the
 acceleration limit, holds still and keeps looking on the full frame.
 
+Faults it detects and answers (each recorded in :attr:`VisualTracker.events`
+as ``{"t", "kind", "action"}`` plus details; see :data:`EVENT_KINDS`):
+
+* frames missing (a gap in ``Frame.index``): coast across the gap;
+* a frame that arrives late (robot time past its exposure by more than half a
+  period) or a time-stamp step that is not a whole number of periods: the
+  plan is anchored on the stamp and actuated at the robot's time, so the
+  delay is compensated; reported;
+* no usable ball (vision error or flags: occluded, ambiguous second blob, cut
+  off, not visible): the measurement is rejected and the filter coasts; the
+  window stays around the *predicted* ball, so a second ball never takes the
+  lock while the first is predicted; after ``max_coast`` the controller stops
+  (``ball_lost``) and searches the full frame; the next measurement is a
+  ``reacquired`` event with the distance from where the ball was last known;
+* a resolver reading inconsistent with the image: the reading departs from
+  its extrapolation over the two previous frames by more than
+  ``resolver_jump`` rad, *and* the image agrees with the filter when the
+  extrapolated reading is used but not with the reading itself (a real
+  platform acceleration moves the camera and the ball's image together; a
+  wrong reading moves only the computed camera): the reading is replaced by
+  its extrapolation for this frame;
+* an innovation beyond the NIS gate (a bounce, or something the checks above
+  missed): the filter re-learns velocity and acceleration (``maneuver``).
+
 The controller knows only its parameter set, the camera model and the design
 mount; it never sees the simulator's truth.
 """
@@ -49,6 +73,13 @@ from delta.params import DeltaParams
 
 #: A ball measurement function with the signature of ``controller.vision.measure_ball``.
 MeasureFn = Callable[..., object]
+
+#: Event kinds the tracker records, and the actions it takes.
+EVENT_KINDS = ("frames_dropped", "timing", "occluded", "ambiguous", "not_visible", "cut_off",
+               "doubtful", "vision_error", "ball_lost", "reacquired", "resolver_jump", "maneuver")
+#: Why the vision gave no ball, by exception class name (controller.vision.errors).
+_REASONS = {"BallOccludedError": "occluded", "MultipleBlobsError": "ambiguous",
+            "BallNotVisibleError": "not_visible", "BallTouchesBorderError": "cut_off"}
 
 
 @dataclass(frozen=True)
@@ -134,6 +165,12 @@ class TrackerSettings:
     nis_gate: float = 25.0
     maneuver_velocity_std: float = 1.0
     maneuver_accel_std: float = 20.0
+    #: A reading further than this (rad) from its extrapolation is checked
+    #: against the image. 0.004 rad moves the camera ~2 mm (arm 0.5 m): below
+    #: that a wrong reading is harmless; in fault-free ping-pong tracking the
+    #: extrapolation residual reaches ~0.01 rad (the platform's own
+    #: accelerations), which is why the image must confirm the suspicion.
+    resolver_jump: float = 0.004
 
     def __post_init__(self) -> None:
         if not (isinstance(self.latency_periods, int) and self.latency_periods >= 0):
@@ -273,6 +310,15 @@ class VisualTracker:
         self.lost_frames = 0
         self.dropped_frames = 0
         self._started = False
+        #: What the controller detected and did: ``{"t", "kind", "action", ...}`` (s).
+        self.events: list[dict] = []
+        self._reason: str | None = None  # why the ball is not measured (None: it is)
+        self._history: deque[tuple[int, np.ndarray]] = deque(maxlen=2)  # (index, q) of recent frames
+        self._t_prev: float | None = None
+        self._last_known: np.ndarray | None = None  # ball position when it was lost (m)
+        self._t_lost = 0.0
+        self._why: str | None = None
+        self._started_tracking = False
 
     # ------------------------------------------------------------ plan
     def _ref(self, t: float) -> np.ndarray:
@@ -294,18 +340,82 @@ class VisualTracker:
         self.robot.command_joints(np.asarray(reading.q, dtype=float), np.zeros(3))
         self._started = True
 
+    def _event(self, t: float, kind: str, action: str, **details) -> None:
+        self.events.append({"t": float(t), "kind": kind, "action": action, **details})
+
     def _measure(self, frame: Frame) -> np.ndarray | None:
+        """The ball centre (m, camera frame) or None; ``self._why`` says why not."""
+        self._why = None
         try:
             result = self.measure(frame.image, self.robot.camera, self.settings.ball_radius,
                                   method=self.settings.vision_method, roi=frame.window)
-        except RobotenisError:
+        except RobotenisError as exc:
+            self._why = _REASONS.get(type(exc).__name__, "vision_error")
             return None
         if hasattr(result, "ok") and not result.ok:
+            self._why = "doubtful"
             return None
         c = np.asarray(result.position, dtype=float).reshape(3)
         if not np.all(np.isfinite(c)) or c[2] <= self.settings.ball_radius:
+            self._why = "doubtful"
             return None
         return c
+
+    def _check_reading(self, index: int, t_k: float, q_k: np.ndarray,
+                       c_meas: np.ndarray | None) -> np.ndarray:
+        """``q_k``, or its extrapolation when the image shows the reading is wrong (see module)."""
+        hist = self._history
+        q_use = q_k
+        if (c_meas is not None and len(hist) == 2 and hist[0][0] == index - 2
+                and hist[1][0] == index - 1 and self.estimator.initialized):
+            q_ex = 2 * hist[1][1] - hist[0][1]
+            jump = q_k - q_ex
+            leg = int(np.argmax(np.abs(jump)))
+            if abs(jump[leg]) > self.settings.resolver_jump:
+                nis_read = self._trial_nis(t_k, fk(self.params, q_k), c_meas)
+                nis_ex = self._trial_nis(t_k, fk(self.params, q_ex), c_meas)
+                if nis_read > self.settings.nis_gate > nis_ex:
+                    q_use = q_ex
+                    self._event(t_k, "resolver_jump", "reject", leg=leg + 1, rad=float(jump[leg]),
+                                nis=float(nis_read))
+        hist.append((index, q_use))
+        return q_use
+
+    def _trial_nis(self, t_k: float, P_model: np.ndarray, c_meas: np.ndarray) -> float:
+        """NIS of the measurement if the camera were at ``P_model`` (the filter is not changed)."""
+        s = self.settings
+        z = P_model + self.offset + self.R @ c_meas
+        Rz = s.noise.covariance_robot(c_meas, self.R, self.focal, s.ball_radius)
+        return float(self.estimator.innovation_at(t_k, z, Rz).nis)
+
+    def _check_timing(self, frame: Frame, gap: int) -> None:
+        """Report time stamps that are not the frame period apart (jitter, lost sync)."""
+        t_k = float(frame.t)
+        if self._t_prev is not None:
+            step = t_k - self._t_prev
+            expected = (gap + 1) * self.T
+            if abs(step - expected) > 0.5 * self.T:
+                self._event(t_k, "timing", "use_stamp", stamp_step_s=step, expected_s=expected)
+        self._t_prev = t_k
+
+    def _report_measurement(self, t_k: float, c_meas: np.ndarray | None, est: _Estimate,
+                            was_stopped: bool) -> None:
+        """Events on changes of the measurement state: rejected, lost, re-acquired."""
+        if c_meas is None:
+            why = self._why or "not_visible"
+            if self.estimator.initialized or est.coasting:
+                if why != self._reason:
+                    self._event(t_k, why, "coast" if est.coasting else "stop")
+            elif not was_stopped:
+                self._event(t_k, "ball_lost", "stop", coasted_s=t_k - self._t_last_meas)
+            self._reason = why
+            return
+        if self._reason is not None and self._started_tracking:
+            jump = (float(np.linalg.norm(self.estimator.position - self._last_known))
+                    if was_stopped and self._last_known is not None else 0.0)
+            self._event(t_k, "reacquired", "resume", after_s=t_k - self._t_lost,
+                        **({"jump_m": jump} if was_stopped else {}))
+        self._reason = None
 
     def _camera_at(self, P_model_k: np.ndarray, t_k: float, t: float) -> np.ndarray:
         """Camera position predicted at t: measured now plus the planned displacement."""
@@ -335,14 +445,24 @@ class VisualTracker:
         if not self._started:
             self.start()
         frame = self.robot.next_frame(self._window)
-        self._count_dropped(frame.index)
+        gap = self._count_dropped(frame.index, float(frame.t))
+        self._check_timing(frame, gap)
         t_k = float(frame.t)
-        q_k = np.asarray(frame.q, dtype=float)
+        c_meas = self._measure(frame)
+        q_k = self._check_reading(frame.index, t_k, np.asarray(frame.q, dtype=float), c_meas)
         P_model = fk(self.params, q_k)
         self._anchor = (q_k, P_model)
         cam_k = P_model + self.offset
-        c_meas = self._measure(frame)
+        was_stopped = self._stopped
+        if c_meas is None and self._reason is None and self.estimator.initialized:
+            self._t_lost = t_k
+            self._last_known = self.estimator.position.copy()
         est = self._estimate(c_meas, t_k, cam_k)
+        if est.maneuver:
+            self._event(t_k, "maneuver", "relearn", nis=est.nis)
+        self._report_measurement(t_k, c_meas, est, was_stopped)
+        if c_meas is not None:
+            self._started_tracking = True
         ball_pos, ball_vel, error_vis, feature_error = self._controller_view(cam_k)
         v_cmd, v_ff, saturated, at_limit = self._plan(t_k, P_model)
         q_ref, qd_ref = self._actuate()
@@ -356,13 +476,17 @@ class VisualTracker:
             coasting=est.coasting, stopped=self._stopped, saturated=saturated, at_limit=at_limit,
         )
 
-    def _count_dropped(self, index: int) -> None:
-        """Count the frames skipped since the last one as dropped (and lost)."""
+    def _count_dropped(self, index: int, t_k: float) -> int:
+        """Count the frames skipped since the last one as dropped (and lost); their number."""
+        gap = 0
         if self._last_index is not None and index > self._last_index + 1:
             gap = index - self._last_index - 1
             self.dropped_frames += gap
             self.lost_frames += gap
+            self._event(t_k, "frames_dropped", "coast" if self.estimator.initialized else "wait",
+                        n=gap)
         self._last_index = index
+        return gap
 
     def _estimate(self, c_meas: np.ndarray | None, t_k: float, cam_k: np.ndarray) -> _Estimate:
         """Feed the measurement (camera frame, m; None: no ball) to the filter at exposure t_k.
@@ -459,6 +583,8 @@ class VisualTracker:
     def _actuate(self) -> tuple[np.ndarray, np.ndarray]:
         """Send the plan whose time has come as a joint ramp; returns ``(q_ref, qd_ref)`` (rad, rad/s)."""
         t_now = float(self.robot.read_resolvers().t)
+        if self._anchor is not None and self._t_prev is not None and t_now - self._t_prev > 0.5 * self.T:
+            self._event(t_now, "timing", "compensate", late_s=t_now - self._t_prev)
         P_now = self._ref(t_now)
         v_now = next((r.v for r in reversed(self._ramps) if r.t0 <= t_now + 1e-9), self._ramps[0].v)
         if self.motion_params is None or self._anchor is None:
