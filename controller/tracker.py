@@ -466,7 +466,10 @@ class VisualTracker:
         ball_pos, ball_vel, error_vis, feature_error = self._controller_view(cam_k)
         v_cmd, v_ff, saturated, at_limit = self._plan(t_k, P_model)
         q_ref, qd_ref = self._actuate()
-        self._window = self._next_window(P_model, t_k, c_meas is None)
+        # Lost: search the full frame — except when the window held a second
+        # blob: the full frame could only be more ambiguous, so keep looking
+        # where the ball is predicted (a distractor never takes the lock).
+        self._window = self._next_window(P_model, t_k, c_meas is None and self._why != "ambiguous")
         return TrackStep(
             index=frame.index, t=t_k, q=q_k, window=frame.window,
             ball_cam_meas=c_meas if c_meas is not None else _NAN3,

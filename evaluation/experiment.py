@@ -134,6 +134,11 @@ class TrialResult:
     params_label: str = ""
     settings: TrackerSettings = field(default_factory=TrackerSettings)
     images: list[KeptImage] = field(default_factory=list)
+    #: What the controller detected and did: ``{"t", "kind", "action", ...}``.
+    events: list[dict] = field(default_factory=list)
+    #: What the simulator injected (``sim.faults``): ``{"t", "kind", "what"}``.
+    injected: list[dict] = field(default_factory=list)
+    faults: str = ""
 
     def metrics(self) -> dict[str, float | int | bool]:
         """The scalar metrics as a JSON-ready dict."""
@@ -219,6 +224,7 @@ def run_trial(
     measure=None,
     on_step=None,
     motion_params: DeltaParams | None = None,
+    faults: str | None = None,
 ) -> TrialResult:
     """Run one tracking trial on the simulator.
 
@@ -255,6 +261,9 @@ def run_trial(
         **Ablation only**: the joint mapping through this set instead of
         ``params`` (see :class:`controller.tracker.VisualTracker`); ``None``
         or ``params`` itself is the faithful, consistent controller.
+    faults : str, optional
+        Faults to inject in the simulator (the grammar of :mod:`sim.faults`);
+        what the controller made of them is in ``TrialResult.events``.
 
     Raises
     ------
@@ -272,7 +281,7 @@ def run_trial(
     images: list[KeptImage] = []
     failure = ""
     desired = np.array([0.0, 0.0, settings.distance])
-    with World(config, seed=seed) as world:
+    with World(config, seed=seed, faults=faults or None) as world:
         world.set_ball(traj, check_standoff=settings.distance)
         keeper = _FrameKeeper(world.robot)
         split = motion_params if motion_params is not None and motion_params is not params \
@@ -293,9 +302,11 @@ def run_trial(
             if on_step is not None:
                 on_step(k, st, truth)
         lost_frames = tracker.lost_frames
+        injected = list(world.faults.log) if world.faults is not None else []
     result = TrialResult(**recorder.arrays(), settle_time=settle_time, trajectory=traj.name, seed=seed,
                          params_label=params_label, settings=settings, images=images,
-                         lost_frames=int(lost_frames), failure=failure)
+                         lost_frames=int(lost_frames), failure=failure, events=list(tracker.events),
+                         injected=injected, faults=faults or "")
     score(result)
     return result
 

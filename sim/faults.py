@@ -17,8 +17,8 @@ drop        p, t (0), dur (inf)                each frame lost with probability 
 burst       t, n                               n consecutive frames lost from the first at >= t
 occlude     t, dur, frac, at (0.5)             a plate between camera and ball covers ``frac``
                                                of the ball's image (at ``at`` x the distance)
-jitter      std, honest (true), t (0),         exposure time t_k + N(0, std); honest=false: the
-            dur (inf)                          frame keeps the nominal stamp t_k
+jitter      std, honest (true), t (0),         exposure (and resolver latch) at t_k + N(0, std);
+            dur (inf)                          honest=false: exposure only, nominal stamp t_k
 latency     periods (1, positional), t         the first frame at >= t arrives ``periods`` late
 distractor  t, dur, sep (0.05 m), dz (0 m)     a second ball crosses the view, passing ``sep``
                                                beside the ball (``dz`` deeper)
@@ -330,13 +330,6 @@ class FaultInjector:
         world._frame_index = k
         reading = world.read_resolvers()
         q = reading.q
-        for i, f in self.of("glitch"):
-            if i not in self._done and t >= f.start - 1e-9:
-                self._done.add(i)
-                q = q.copy()
-                q[f["leg"]] += f["rad"]
-                q.setflags(write=False)
-                self._note(i, t, f"leg {f['leg'] + 1} read {f['rad']:+g} rad off")
         delay, stamp = 0.0, t
         for i, f in self.of("jitter"):
             if f.start <= t < f.end():
@@ -346,6 +339,19 @@ class FaultInjector:
                     stamp += d
                 self._note(i, t, f"exposure jitter std {f['std'] * 1e3:g} ms, "
                                  f"{'honest' if f['honest'] else 'nominal'} stamps", "on")
+        if stamp != t:
+            # Honest stamp: the resolvers are latched at the true exposure too
+            # (the whole frame happened at t + delay; to first order in delay).
+            theta = (world.mechanism.theta() + world.mechanism.theta_dot() * delay).tolist()
+            q = world.config.resolver.read(theta, world._th0, world._resolver_rng)
+            q.setflags(write=False)
+        for i, f in self.of("glitch"):
+            if i not in self._done and t >= f.start - 1e-9:
+                self._done.add(i)
+                q = q.copy()
+                q[f["leg"]] += f["rad"]
+                q.setflags(write=False)
+                self._note(i, t, f"leg {f['leg'] + 1} read {f['rad']:+g} rad off")
         image = self._image(world, window, t, delay)
         frame = Frame(stamp, image, window, q, k)
         for i, f in self.of("latency"):
