@@ -33,6 +33,7 @@ from evaluation.commands.common import (
     write_json,
 )
 from evaluation.experiment import resolve_trajectory, run_trial
+from sim.faults import parse_faults
 
 OUTPUTS = ("track.json", "track_series.npz")
 #: Longest trial (simulated s): 72 000 frames, ~10 min of CPU; the series of a
@@ -80,6 +81,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("results/track"), metavar="DIR",
                    help="output directory (default: results/track)")
     p.add_argument("--series", action="store_true", help="also write DIR/track_series.npz")
+    p.add_argument("--faults", default=None, metavar="SPEC",
+                   help="faults to inject, e.g. 'burst:t=3.0,n=12;occlude:t=4,dur=0.3,frac=0.6' "
+                        "(kinds: drop, burst, occlude, jitter, latency, distractor, light, glitch, "
+                        "saturate; grammar in the README); what the controller did is in "
+                        "track.json 'events'")
     add_force_option(p)
     p.set_defaults(func=run)
 
@@ -95,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
     settings = TrackerSettings(gain=args.gain, latency_periods=args.latency,
                                estimator_model=args.estimator, vision_method=args.method)
     trajectory = resolve_trajectory(args.trajectory, args.seed)  # bad name/CSV: fail before any I/O
+    if args.faults is not None:
+        parse_faults(args.faults)  # a bad SPEC: one line, exit 2, before any I/O
     out = OutputDir(args.out, OUTPUTS, args.force, "track")  # checked before minutes of work
     with out as stage:
         result = _trial(args, robot, params, trajectory, settings, label, stage)
@@ -106,6 +114,9 @@ def run(args: argparse.Namespace) -> int:
           f"{_fmt(result.error_true_max_m * 1e3, '.3f')} mm)")
     print(f"  lost frames {result.lost_frames}, stable {result.stable}"
           + (f", FAILED: {result.failure}" if result.failure else ""))
+    if result.events:
+        print(f"  {len(result.events)} controller events: "
+              + ", ".join(sorted({f"{e['kind']}->{e['action']}" for e in result.events})))
     print(f"  wrote {args.out / 'track.json'}")
     return 0
 
@@ -115,7 +126,8 @@ def _trial(args, robot, params, trajectory, settings, label: str, stage: Path):
 
     t0 = time.perf_counter()
     result = run_trial(robot, params, trajectory, seed=args.seed, duration=args.duration,
-                       settings=settings, settle_time=args.settle, params_label=label)
+                       settings=settings, settle_time=args.settle, params_label=label,
+                       faults=args.faults)
     wall = time.perf_counter() - t0
     metrics = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                for k, v in result.metrics().items()}
@@ -139,6 +151,9 @@ def _trial(args, robot, params, trajectory, settings, label: str, stage: Path):
         "camera_period_s": CAMERA_PERIOD,
         "settings": _settings_dict(settings),
         "wall_s": wall,
+        "faults": args.faults,
+        "injected": result.injected,
+        "events": result.events,
     }
     write_json(stage / "track.json", report)
     if args.series:
