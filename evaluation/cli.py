@@ -18,7 +18,7 @@ from delta.errors import RobotenisError
 from evaluation.signals import Terminated, terminate_like_interrupt
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMANDS = ("reproduce", "study", "kinematics", "check-sim", "bench", "calibrate", "track")
+COMMANDS = ("reproduce", "study", "kinematics", "check-sim", "bench", "calibrate", "track", "faults")
 
 
 def _version() -> str:

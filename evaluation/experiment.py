@@ -61,7 +61,9 @@ class TrialResult:
 
     Time series (N controller samples)
     ----------------------------------
-    t : (N,) s — mid-exposure time of frame k.
+    t : (N,) s — mid-exposure time of frame k (its time stamp).
+    t_world : (N,) s — simulator time when the cycle of frame k ran (later than
+        ``t`` for a late frame); the truth series are taken then.
     q : (N, 3) rad — resolver readings latched at exposure.
     q_ref : (N, 3) rad — joint reference issued after frame k.
     ball_est_pos, ball_est_vel : (N, 3) m, m/s — Kalman estimate (robot frame,
@@ -99,6 +101,7 @@ class TrialResult:
     """
 
     t: np.ndarray = series(())
+    t_world: np.ndarray = series(())
     q: np.ndarray = series()
     q_ref: np.ndarray = series()
     ball_est_pos: np.ndarray = series()
@@ -329,7 +332,7 @@ def _sample(st: TrackStep, truth, desired: np.ndarray) -> dict:
     R_wc, c_wc = truth.camera_pose()
     ball = truth.ball_position()
     w = st.window
-    return {"t": st.t, "q": st.q, "q_ref": st.q_ref, "ball_est_pos": st.ball_pos,
+    return {"t": st.t, "t_world": truth.t, "q": st.q, "q_ref": st.q_ref, "ball_est_pos": st.ball_pos,
             "ball_est_vel": st.ball_vel, "ball_true_pos": ball, "ball_true_vel": truth.ball_velocity(),
             "platform_true": truth.platform_position(), "platform_model": st.platform_model,
             "ball_cam_meas": st.ball_cam_meas, "feature_error": st.feature_error,
