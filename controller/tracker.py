@@ -68,7 +68,7 @@ from controller.servo import CartesianLimits, ServoLaw, joint_reference
 from delta.camera import BALL_RADIUS
 from delta.errors import CameraModelError, RobotenisError
 from delta.interfaces import Frame, RobotInterface, Window
-from delta.kinematics import fk
+from delta.kinematics import fk, jacobian
 from delta.params import DeltaParams
 
 #: A ball measurement function with the signature of ``controller.vision.measure_ball``.
@@ -319,6 +319,7 @@ class VisualTracker:
         self._t_lost = 0.0
         self._why: str | None = None
         self._started_tracking = False
+        self._qd_sent: np.ndarray | None = None  # the joint rate last commanded (rad/s)
 
     # ------------------------------------------------------------ plan
     def _ref(self, t: float) -> np.ndarray:
@@ -452,6 +453,8 @@ class VisualTracker:
         q_k = self._check_reading(frame.index, t_k, np.asarray(frame.q, dtype=float), c_meas)
         P_model = fk(self.params, q_k)
         self._anchor = (q_k, P_model)
+        if gap and self._qd_sent is not None:
+            self._reanchor(t_k, q_k, P_model)
         cam_k = P_model + self.offset
         was_stopped = self._stopped
         if c_meas is None and self._reason is None and self.estimator.initialized:
@@ -478,6 +481,20 @@ class VisualTracker:
             q_ref=q_ref, qd_ref=qd_ref, nis=est.nis, maneuver=est.maneuver, lost=est.lost,
             coasting=est.coasting, stopped=self._stopped, saturated=saturated, at_limit=at_limit,
         )
+
+    def _reanchor(self, t_k: float, q_k: np.ndarray, P_model: np.ndarray) -> None:
+        """Restart the plan where the platform is after frames were missed.
+
+        Without frames no command went out, and the drives kept following the
+        last joint ramp — straight in joint space, curved in Cartesian space —
+        while the plan extrapolated a straight Cartesian ramp; after a few
+        dozen frames the two differ by millimetres, and resuming the plan would
+        step the reference (measured: 155 m/s^2 after a 24-frame burst). The
+        new plan starts at ``fk(q_k)`` with the velocity of the joint ramp.
+        """
+        v = jacobian(self.params, q_k) @ self._qd_sent
+        self._ramps.clear()
+        self._ramps.append(_Ramp(t_k, P_model, v))
 
     def _count_dropped(self, index: int, t_k: float) -> int:
         """Count the frames skipped since the last one as dropped (and lost); their number."""
@@ -597,6 +614,7 @@ class VisualTracker:
             P_motion = fk(self.motion_params, q_k) + (P_now - P_model_k)
             q_ref, qd_ref = joint_reference(self.motion_params, P_motion, v_now)
         self.robot.command_joints(q_ref, qd_ref)
+        self._qd_sent = np.asarray(qd_ref, dtype=float)
         return q_ref, qd_ref
 
     def _step_allowed(self, P: np.ndarray, v: np.ndarray) -> bool:
