@@ -40,8 +40,8 @@ as ``{"t", "kind", "action"}`` plus details; see :data:`EVENT_KINDS`):
   ``reacquired`` event with the distance from where the ball was last known;
 * a resolver reading inconsistent with the image: the reading departs from
   its extrapolation over the two previous frames by more than
-  ``resolver_jump`` rad, *and* the image agrees with the filter when the
-  extrapolated reading is used but not with the reading itself (a real
+  ``resolver_jump`` rad, *and* the image fails the NIS gate with the reading
+  but agrees ten times better (in NIS) with the extrapolated one (a real
   platform acceleration moves the camera and the ball's image together; a
   wrong reading moves only the computed camera): the reading is replaced by
   its extrapolation for this frame;
@@ -375,7 +375,11 @@ class VisualTracker:
             if abs(jump[leg]) > self.settings.resolver_jump:
                 nis_read = self._trial_nis(t_k, fk(self.params, q_k), c_meas)
                 nis_ex = self._trial_nis(t_k, fk(self.params, q_ex), c_meas)
-                if nis_read > self.settings.nis_gate > nis_ex:
+                # The extrapolation is itself off by the platform's jerk and the
+                # quantisation (~0.1 mm against a ~0.02 mm measurement: NIS of
+                # tens), so it need not pass the gate, only explain the image
+                # far better than the reading (x 10 in NIS: ~3x in distance).
+                if nis_read > self.settings.nis_gate and nis_ex < nis_read / 10:
                     q_use = q_ex
                     self._event(t_k, "resolver_jump", "reject", leg=leg + 1, rad=float(jump[leg]),
                                 nis=float(nis_read))
