@@ -143,6 +143,7 @@ def log_trial(
                      columns=rr.Points3D.columns(positions=est).partition(np.ones(len(est), dtype=int)))
     rec.log(f"world/ball/{label}", rr.Points3D.from_fields(radii=[BALL_RADIUS / 2], colors=[colour]),
             static=True)
+    log_events(rec, result, label)
     if not with_world:
         return
     log_robot_static(rec, robot, camera)
@@ -173,6 +174,22 @@ def log_trial(
         rec.set_time("frame", sequence=kept.index)
         # Noisy frames are large: JPEG keeps a recording of many frames small.
         rec.log("world/robot/camera/image", rr.Image(canvas).compress(jpeg_quality=80))
+
+
+def log_events(rec: rr.RecordingStream, result: TrialResult, label: str) -> None:
+    """Mark the trial's faults on the timeline: ``events/<label>/injected`` (what the
+    simulator did) and ``events/<label>/controller`` (what the controller detected and did),
+    as text logs at their times. Nothing is logged for a trial without faults."""
+    for path, rows, level in ((f"events/{label}/injected", result.injected, "WARN"),
+                              (f"events/{label}/controller", result.events, "INFO")):
+        for row in rows:
+            rec.set_time("sim_time", duration=float(row["t"]))
+            rec.set_time("frame", sequence=int(np.searchsorted(result.t, row["t"] - 1e-9)))
+            text = (f"{row['kind']}: {row['what']}" if "what" in row else
+                    f"{row['kind']} -> {row['action']}" + "".join(
+                        f", {k}={v:.4g}" if isinstance(v, float) else f", {k}={v}"
+                        for k, v in row.items() if k not in ("t", "kind", "action")))
+            rec.log(path, rr.TextLog(text, level=level))
 
 
 def _running_tip(result: TrialResult) -> np.ndarray:

@@ -17,7 +17,7 @@ def synthetic_result(n=240):
     P = fk(robot, q)
     z = np.zeros((n, 3))
     return TrialResult(
-        t=t, q=q, q_ref=q, ball_est_pos=P + [0, 0, 0.56], ball_est_vel=z + 0.3,
+        t=t, t_world=t, q=q, q_ref=q, ball_est_pos=P + [0, 0, 0.56], ball_est_vel=z + 0.3,
         ball_true_pos=P + [0, 0, 0.56],
         ball_true_vel=z + 0.3, platform_true=P, platform_model=P, ball_cam_meas=z + [0, 0, 0.5],
         feature_error=z, error_vis=z + 0.002, error_true=z + 0.003, v_cmd=z, nis=np.ones(n),
@@ -40,3 +40,17 @@ def test_recording_holds_robot_ball_camera_and_error_series(tmp_path):
             "/world/robot/camera/image"} <= paths
     assert {f"/errors/{label}" for label in results} <= paths
     assert {f"/tip/{label}" for label in results} <= paths
+
+
+def test_fault_events_are_marked_on_the_timeline(tmp_path):
+    path = tmp_path / "faults.rrd"
+    rec = rr.RecordingStream("robotenis-test", recording_id="faults")
+    rec.save(str(path))
+    result = synthetic_result()
+    result.injected = [{"t": 1.0, "kind": "burst", "what": "12 frames lost from frame 120"}]
+    result.events = [{"t": 1.1, "kind": "frames_dropped", "action": "coast", "n": 12}]
+    log_trials(rec, {"as_built": result}, robot=DeltaParams.table1(), camera=Camera.default(),
+               mount=CameraMount())
+    rec.disconnect()
+    paths = set(entity_paths(path))
+    assert {"/events/as_built/injected", "/events/as_built/controller"} <= paths
