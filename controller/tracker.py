@@ -171,6 +171,13 @@ class TrackerSettings:
     #: extrapolation residual reaches ~0.01 rad (the platform's own
     #: accelerations), which is why the image must confirm the suspicion.
     resolver_jump: float = 0.004
+    #: After a fault (missed frames, an occluded or ambiguous ball, a stop)
+    #: the plan uses this fraction of the acceleration limit for
+    #: ``recovery_time`` s: catching up on a ball that moved on saturates the
+    #: acceleration, and the drives overshoot a saturated 58 m/s^2 ramp by up
+    #: to ~17 % (68 m/s^2 measured from the truth after a 30-frame burst).
+    recovery_accel_fraction: float = 0.8
+    recovery_time: float = 0.5
 
     def __post_init__(self) -> None:
         if not (isinstance(self.latency_periods, int) and self.latency_periods >= 0):
@@ -320,6 +327,10 @@ class VisualTracker:
         self._why: str | None = None
         self._started_tracking = False
         self._qd_sent: np.ndarray | None = None  # the joint rate last commanded (rad/s)
+        self._recover_until = -math.inf
+        from dataclasses import replace
+
+        self._recovery_limits = replace(s.limits, max_accel=s.limits.max_accel * s.recovery_accel_fraction)
 
     # ------------------------------------------------------------ plan
     def _ref(self, t: float) -> np.ndarray:
@@ -343,6 +354,8 @@ class VisualTracker:
 
     def _event(self, t: float, kind: str, action: str, **details) -> None:
         self.events.append({"t": float(t), "kind": kind, "action": action, **details})
+        if kind in ("frames_dropped", "occluded", "ambiguous", "ball_lost", "reacquired"):
+            self._recover_until = float(t) + self.settings.recovery_time
 
     def _measure(self, frame: Frame) -> np.ndarray | None:
         """The ball centre (m, camera frame) or None; ``self._why`` says why not."""
@@ -591,11 +604,12 @@ class VisualTracker:
                 v_target = self.R @ self.law.camera_velocity(c_pred, v_ball_cam)
             else:  # the prediction has the ball at/behind the lens: do not invert L there
                 v_target = self.R @ v_ball_cam
-        v_cmd, saturated = self.limits.saturate(v_target, v_prev, self.T)
+        limits = self._recovery_limits if t_k < self._recover_until else self.limits
+        v_cmd, saturated = limits.saturate(v_target, v_prev, self.T)
         at_limit = False
         if not self._step_allowed(P_act, v_cmd):
             at_limit = True
-            v_cmd, sat2 = self.limits.saturate(np.zeros(3), v_prev, self.T)
+            v_cmd, sat2 = limits.saturate(np.zeros(3), v_prev, self.T)
             saturated = saturated or sat2
         new = _Ramp(t_act, P_act, v_cmd)
         if t_act <= last.t0 + 1e-9:

@@ -87,6 +87,9 @@ def test_track_command_writes_metrics(tmp_path):
     (["--trajectory", "spiral"], "unknown trajectory 'spiral'"),
     (["--duration", "1", "--settle", "2"], "--settle"),
     (["--robot", "missing.json"], "missing.json"),
+    (["--faults", "bogus:x=1"], "unknown fault kind 'bogus'; valid kinds and keys: drop"),
+    (["--faults", "burst:t=3,m=1"], "fault 'burst' has no key 'm'; keys of burst: t, n"),
+    (["--faults", "occlude:t=4,dur=0.3,frac=2"], "outside [0, 1]"),
 ])
 def test_track_bad_input_is_one_line_exit_2(tmp_path, capsys, argv, message):
     out = tmp_path / "o"
@@ -94,6 +97,18 @@ def test_track_bad_input_is_one_line_exit_2(tmp_path, capsys, argv, message):
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
     assert not out.exists()
+
+
+def test_track_faults_writes_events(tmp_path):
+    out = tmp_path / "trk"
+    assert main(["track", "--duration", "1.2", "--settle", "0.5", "--faults", "burst:t=0.8,n=12",
+                 "--out", str(out)]) == 0
+    data = json.loads((out / "track.json").read_text())
+    assert data["faults"] == "burst:t=0.8,n=12"
+    assert {"t", "kind", "action"} <= set(data["events"][0])
+    assert [(e["kind"], e["action"], e["n"]) for e in data["events"]
+            if e["kind"] == "frames_dropped"] == [("frames_dropped", "coast", 12)]
+    assert data["lost_frames"] >= 12
 
 
 def test_track_unreachable_csv_leaves_nothing(tmp_path, capsys):
