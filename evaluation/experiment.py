@@ -61,7 +61,9 @@ class TrialResult:
 
     Time series (N controller samples)
     ----------------------------------
-    t : (N,) s — mid-exposure time of frame k.
+    t : (N,) s — mid-exposure time of frame k (its time stamp).
+    t_world : (N,) s — simulator time when the cycle of frame k ran (later than
+        ``t`` for a late frame); the truth series are taken then.
     q : (N, 3) rad — resolver readings latched at exposure.
     q_ref : (N, 3) rad — joint reference issued after frame k.
     ball_est_pos, ball_est_vel : (N, 3) m, m/s — Kalman estimate (robot frame,
@@ -99,6 +101,7 @@ class TrialResult:
     """
 
     t: np.ndarray = series(())
+    t_world: np.ndarray = series(())
     q: np.ndarray = series()
     q_ref: np.ndarray = series()
     ball_est_pos: np.ndarray = series()
@@ -134,6 +137,11 @@ class TrialResult:
     params_label: str = ""
     settings: TrackerSettings = field(default_factory=TrackerSettings)
     images: list[KeptImage] = field(default_factory=list)
+    #: What the controller detected and did: ``{"t", "kind", "action", ...}``.
+    events: list[dict] = field(default_factory=list)
+    #: What the simulator injected (``sim.faults``): ``{"t", "kind", "what"}``.
+    injected: list[dict] = field(default_factory=list)
+    faults: str = ""
 
     def metrics(self) -> dict[str, float | int | bool]:
         """The scalar metrics as a JSON-ready dict."""
@@ -219,6 +227,7 @@ def run_trial(
     measure=None,
     on_step=None,
     motion_params: DeltaParams | None = None,
+    faults: str | None = None,
 ) -> TrialResult:
     """Run one tracking trial on the simulator.
 
@@ -255,6 +264,9 @@ def run_trial(
         **Ablation only**: the joint mapping through this set instead of
         ``params`` (see :class:`controller.tracker.VisualTracker`); ``None``
         or ``params`` itself is the faithful, consistent controller.
+    faults : str, optional
+        Faults to inject in the simulator (the grammar of :mod:`sim.faults`);
+        what the controller made of them is in ``TrialResult.events``.
 
     Raises
     ------
@@ -272,7 +284,7 @@ def run_trial(
     images: list[KeptImage] = []
     failure = ""
     desired = np.array([0.0, 0.0, settings.distance])
-    with World(config, seed=seed) as world:
+    with World(config, seed=seed, faults=faults or None) as world:
         world.set_ball(traj, check_standoff=settings.distance)
         keeper = _FrameKeeper(world.robot)
         split = motion_params if motion_params is not None and motion_params is not params \
@@ -293,9 +305,11 @@ def run_trial(
             if on_step is not None:
                 on_step(k, st, truth)
         lost_frames = tracker.lost_frames
+        injected = list(world.faults.log) if world.faults is not None else []
     result = TrialResult(**recorder.arrays(), settle_time=settle_time, trajectory=traj.name, seed=seed,
                          params_label=params_label, settings=settings, images=images,
-                         lost_frames=int(lost_frames), failure=failure)
+                         lost_frames=int(lost_frames), failure=failure, events=list(tracker.events),
+                         injected=injected, faults=faults or "")
     score(result)
     return result
 
@@ -318,7 +332,7 @@ def _sample(st: TrackStep, truth, desired: np.ndarray) -> dict:
     R_wc, c_wc = truth.camera_pose()
     ball = truth.ball_position()
     w = st.window
-    return {"t": st.t, "q": st.q, "q_ref": st.q_ref, "ball_est_pos": st.ball_pos,
+    return {"t": st.t, "t_world": truth.t, "q": st.q, "q_ref": st.q_ref, "ball_est_pos": st.ball_pos,
             "ball_est_vel": st.ball_vel, "ball_true_pos": ball, "ball_true_vel": truth.ball_velocity(),
             "platform_true": truth.platform_position(), "platform_model": st.platform_model,
             "ball_cam_meas": st.ball_cam_meas, "feature_error": st.feature_error,

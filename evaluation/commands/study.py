@@ -17,7 +17,7 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
-from evaluation.commands.common import int_in_range, load_params, positive_float
+from evaluation.commands.common import int_in_range, load_as_built, positive_float
 from evaluation.study.builtins import BUILTIN_STUDIES, builtin_study
 from evaluation.study.definition import MAX_DURATION, MAX_TRIALS, StudyDefinition, StudyDefinitionError
 from evaluation.study.engine import ENGINES
@@ -61,7 +61,7 @@ def definition_from_args(args: argparse.Namespace) -> StudyDefinition:
     """The study the arguments name, with their overrides applied (validated)."""
     if args.study in BUILTIN_STUDIES:
         if args.robot is not None:
-            load_params(args.robot)  # a bad file fails here, before any work
+            load_as_built(args.robot)  # a bad file fails here, before any work
         return builtin_study(args.study, quick=args.quick, trials=args.trials, duration=args.duration,
                              trajectories=tuple(args.trajectories) if args.trajectories else None,
                              robot=args.robot, seed=args.seed or 0)

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.estimator import MODELS
+from delta.asbuilt import AsBuilt
 from delta.errors import RobotenisError
 from delta.jsonio import read_json
 from delta.params import DeltaParams, scale_errors
@@ -75,7 +76,8 @@ class RobotEntry:
             rng = np.random.default_rng(np.random.SeedSequence([seed, 1_000_003, self.draw]))
             return nominal.replace(**{f: getattr(nominal, f) + rng.normal(0.0, s, 3)
                                       for f, s in TOLERANCES.items()})
-        return scale_errors(nominal, DeltaParams.load(self.robot), self.error_scale)
+        # Trials simulate the datasheet camera: only the kinematic part of a robot file is used.
+        return scale_errors(nominal, AsBuilt.load(self.robot).params, self.error_scale)
 
     def as_dict(self) -> dict:
         if self.draw is not None:
