@@ -116,7 +116,25 @@ def _block_q(dt: float, order: int, psd: float) -> np.ndarray:
     return psd * q
 
 
-class BallEstimator:
+class _TimedEstimate:
+    """What every estimator shares: a state valid from :meth:`initialize` until :meth:`reset`."""
+
+    t: float | None = None
+
+    @property
+    def initialized(self) -> bool:
+        return self.t is not None
+
+    def _require(self) -> None:
+        if self.t is None:
+            raise EstimatorError("the ball estimator has no state yet: call initialize() first")
+
+    def reset(self) -> None:
+        """Forget the state (e.g. before re-acquiring a ball lost for long)."""
+        self.t = None
+
+
+class BallEstimator(_TimedEstimate):
     """Kalman filter on the ball's robot-frame state, sampled at irregular times.
 
     Parameters
@@ -185,14 +203,6 @@ class BallEstimator:
 
     # ---------------------------------------------------------------- state
     @property
-    def initialized(self) -> bool:
-        return self.t is not None
-
-    def _require(self) -> None:
-        if self.t is None:
-            raise EstimatorError("the ball estimator has no state yet: call initialize() first")
-
-    @property
     def position(self) -> np.ndarray:
         """Estimated ball position (m, robot frame), shape (3,)."""
         self._require()
@@ -208,10 +218,6 @@ class BallEstimator:
     def covariance(self) -> np.ndarray:
         self._require()
         return self.kf.P.copy()
-
-    def reset(self) -> None:
-        """Forget the state (e.g. before re-acquiring a ball lost for long)."""
-        self.t = None
 
     def initialize(self, t: float, z: np.ndarray, R: np.ndarray) -> None:
         """Start at position ``z`` (m, (3,)) with covariance ``R``, velocity unknown."""
@@ -282,7 +288,7 @@ class BallEstimator:
         return x[0:3, 0].copy(), x[3:6, 0].copy()
 
 
-class FiniteDifferenceEstimator:
+class FiniteDifferenceEstimator(_TimedEstimate):
     """The ball's state without a filter: last measurement, finite-difference velocity.
 
     Same interface as :class:`BallEstimator`. Position at the last measurement
@@ -303,14 +309,6 @@ class FiniteDifferenceEstimator:
         self._R = np.zeros((3, 3))
 
     @property
-    def initialized(self) -> bool:
-        return self.t is not None
-
-    def _require(self) -> None:
-        if self.t is None:
-            raise EstimatorError("the ball estimator has no state yet: call initialize() first")
-
-    @property
     def position(self) -> np.ndarray:
         """Position (m) at the current time :attr:`t`, shape (3,)."""
         self._require()
@@ -321,9 +319,6 @@ class FiniteDifferenceEstimator:
         """Finite-difference velocity (m/s), shape (3,)."""
         self._require()
         return self._v.copy()
-
-    def reset(self) -> None:
-        self.t = None
 
     def initialize(self, t: float, z: np.ndarray, R: np.ndarray) -> None:
         z = np.asarray(z, dtype=float).reshape(3)

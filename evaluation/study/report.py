@@ -312,13 +312,8 @@ def _plot_factor(study: dict, factor: str, out: Path) -> Path:
     ax.axhline(0.0, color="black", lw=0.5)
     ax.set_xlabel(factor)
     ax.set_ylabel("TIP improvement [%] (95 % CI)")
-    ax.set_title(f"study {study['study']}: improvement vs {factor}")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = out / f"improvement_vs_{factor}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, ax, f"study {study['study']}: improvement vs {factor}",
+                 out / f"improvement_vs_{factor}.png")
 
 
 def _plot_protocol(study: dict, out: Path) -> Path:
@@ -333,13 +328,8 @@ def _plot_protocol(study: dict, out: Path) -> Path:
     ax.axvline(PAPER_IMPROVEMENT, color="tab:red", ls="--", label=f"paper: {PAPER_IMPROVEMENT} %")
     ax.set_xlabel("TIP improvement [%]")
     ax.set_ylabel("fraction of draws")
-    ax.set_title(f"paper's protocol: P(>= 19.5 %) = {pp['p_ge_19_5']:.4f}")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = out / "paper_protocol.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, ax, f"paper's protocol: P(>= 19.5 %) = {pp['p_ge_19_5']:.4f}",
+                 out / "paper_protocol.png")
 
 
 def _plot_theory(study: dict, out: Path) -> Path:
@@ -355,10 +345,13 @@ def _plot_theory(study: dict, out: Path) -> Path:
     ax.plot(lim, lim, color="grey", lw=1, ls="--", label="measured = predicted")
     ax.set_xlabel("first-order prediction [%]")
     ax.set_ylabel("measured improvement [%] (95 % CI)")
-    ax.set_title(f"study {study['study']}: theory vs measurement")
+    return _save(fig, ax, f"study {study['study']}: theory vs measurement", out / "theory_vs_measured.png")
+
+
+def _save(fig, ax, title: str, path: Path) -> Path:
+    ax.set_title(title)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    path = out / "theory_vs_measured.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
