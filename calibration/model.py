@@ -40,16 +40,21 @@ from delta.params import FIELDS, PAPER_FREE_FIELDS, DeltaParams
 P0_NAMES = ("Px0", "Py0", "Pz0")
 #: Every per-leg field the model can differentiate (the full observability set).
 ALL_FIELDS = ("a", "b", "h", "theta0", "H", "phi")
+#: Names of the camera's mount-rotation angles appended to U after P0 when
+#: they are identified (``calibrate --identify mount-rotation``): the small
+#: angles (rad) of ``R = R_design @ Rx @ Ry @ Rz`` (:func:`delta.asbuilt.rotation_xyz`).
+MOUNT_NAMES = ("mount_rx", "mount_ry", "mount_rz")
 
 
-def unknown_names(free: Sequence[str] = PAPER_FREE_FIELDS) -> list[str]:
-    """Names of the entries of U: ``a1, b1, h1, theta01, a2, ..., Px0, Py0, Pz0``."""
-    return DeltaParams.vector_names(free) + list(P0_NAMES)
+def unknown_names(free: Sequence[str] = PAPER_FREE_FIELDS, mount: bool = False) -> list[str]:
+    """Names of the entries of U: ``a1, b1, h1, theta01, a2, ..., Px0, Py0, Pz0``
+    (then ``mount_rx, mount_ry, mount_rz`` with ``mount``)."""
+    return DeltaParams.vector_names(free) + list(P0_NAMES) + (list(MOUNT_NAMES) if mount else [])
 
 
 def is_angle(name: str) -> bool:
     """True for the entries of U that are angles (rad)."""
-    return name.startswith(("theta0", "phi"))
+    return name.startswith(("theta0", "phi", "mount_"))
 
 
 def pack(params: DeltaParams, P0: np.ndarray, free: Sequence[str] = PAPER_FREE_FIELDS) -> np.ndarray:
@@ -189,6 +194,55 @@ def measurement_jacobians(
     return -2 * L, dG_dq
 
 
+def _rotations(angles) -> tuple[np.ndarray, list[np.ndarray]]:
+    """``Rx @ Ry @ Rz`` and its three partial derivatives (3x3 each)."""
+    ax, ay, az = (float(a) for a in angles)
+    cx, sx, cy, sy, cz, sz = np.cos(ax), np.sin(ax), np.cos(ay), np.sin(ay), np.cos(az), np.sin(az)
+    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    dRx = np.array([[0, 0, 0], [0, -sx, -cx], [0, cx, -sx]])
+    dRy = np.array([[-sy, 0, cy], [0, 0, 0], [-cy, 0, -sy]])
+    dRz = np.array([[-sz, -cz, 0], [cz, -sz, 0], [0, 0, 0]])
+    return Rx @ Ry @ Rz, [dRx @ Ry @ Rz, Rx @ dRy @ Rz, Rx @ Ry @ dRz]
+
+
+def rotate_increments(Pi: np.ndarray, R_design: np.ndarray, angles) -> np.ndarray:
+    """The increments seen through the mount ``R_design @ Rx @ Ry @ Rz`` (m), shape (k, 3).
+
+    ``Pi`` are the increments computed with the design rotation,
+    ``Pi = -R_design (c_k - c_ref)`` (:meth:`CalibrationData.increments`); with
+    the mount rotated by ``angles`` the same camera measurements give
+    ``-R_design Rdev (c_k - c_ref) = R_design Rdev R_design^T Pi``. Linear in the
+    measurements, so the reference pose still has a zero increment.
+    """
+    Rdev, _ = _rotations(angles)
+    R = np.asarray(R_design, dtype=float)
+    return np.asarray(Pi, dtype=float) @ (R @ Rdev @ R.T).T
+
+
+def mount_jacobian(
+    params: DeltaParams, P0: np.ndarray, q: np.ndarray, Pi: np.ndarray, R_design: np.ndarray, angles
+) -> np.ndarray:
+    """dPhi / d(mount angles): the three extra columns of J, shape (3k, 3) (m^2/rad).
+
+    ``Pi`` are the design-rotation increments (as :func:`rotate_increments`
+    takes them). With ``L`` the forearm vectors at the rotated increments and
+    ``dGamma_ik/dPi_k = -2 L_ik`` (:func:`measurement_jacobians`):
+    ``dGamma_ik/dalpha_j = -2 L_ik . (R_design dRdev_j R_design^T Pi_k)``.
+    Rows leg-major like :func:`jacobian`.
+    """
+    R = np.asarray(R_design, dtype=float)
+    _, dR = _rotations(angles)
+    Pi = np.asarray(Pi, dtype=float)
+    L, _ = leg_geometry(params, P0, q, rotate_increments(Pi, R, angles))  # (k, 3 legs, 3)
+    cols = []
+    for d in dR:
+        dPi = Pi @ (R @ d @ R.T).T  # (k, 3)
+        cols.append(-2 * np.einsum("kia,ka->ik", L, dPi).reshape(-1))
+    return np.stack(cols, axis=1)
+
+
 def _forearm_scale(params: DeltaParams) -> np.ndarray:
     return 2 * params.b
 
@@ -200,14 +254,17 @@ def length_misfit(params: DeltaParams, P0: np.ndarray, q: np.ndarray, Pi: np.nda
 
 __all__ = [
     "ALL_FIELDS",
+    "MOUNT_NAMES",
     "P0_NAMES",
     "is_angle",
     "jacobian",
     "leg_geometry",
     "length_misfit",
     "measurement_jacobians",
+    "mount_jacobian",
     "pack",
     "residuals",
+    "rotate_increments",
     "unknown_names",
     "unpack",
 ]

@@ -26,7 +26,7 @@ standard errors are large and fitting it inflates the others'.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
@@ -41,6 +41,8 @@ WITH_PHI_FIELDS = ("a", "b", "h", "theta0", "phi")
 #: Angle scale (rad per unit): moves the tip of a 0.5 m arm by 1 mm.
 ANGLE_UNIT = 1e-3 / 0.5
 LENGTH_UNIT = 1e-3
+#: The study that adds the camera's three mount-rotation angles to the paper's set.
+MOUNT_STUDY = "paper + mount rotation (a,b,h,theta0 + P0 + 3 angles)"
 #: Relative pivot size below which a column is numerically dependent.
 RANK_TOL = 1e-9
 
@@ -55,6 +57,12 @@ class ParameterSetStudy:
     condition_scaled: float
     condition_equilibrated: float
     std_errors: np.ndarray  # m / rad, for the stated noise; inf where unidentifiable
+    #: QR with column pivoting of the scaled J: names weakest last, |R_jj| / |R_00|.
+    pivot_order: list[str] = field(default_factory=list)
+    pivot_magnitudes: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: The weakest combination: the right singular vector of the smallest
+    #: singular value of the scaled J, its largest entries as (name, weight).
+    weakest: list[tuple[str, float]] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -91,7 +99,9 @@ class ObservabilityReport:
                 k: {"fields": list(s.fields), "names": s.names, "rank": s.rank,
                     "condition_scaled": _num(s.condition_scaled),
                     "condition_equilibrated": _num(s.condition_equilibrated),
-                    "std_errors_mm_deg": finite(_display(s.names, s.std_errors))}
+                    "std_errors_mm_deg": finite(_display(s.names, s.std_errors)),
+                    "qr_pivot_order": s.pivot_order, "qr_pivot_magnitudes": finite(s.pivot_magnitudes),
+                    "weakest_combination": [{"name": n, "weight": w} for n, w in s.weakest]}
                 for k, s in self.studies.items()
             },
         }
@@ -116,11 +126,27 @@ def _condition(s: np.ndarray) -> float:
     return float(s[0] / s[-1]) if s[-1] > s[0] * 1e-15 else float("inf")
 
 
-def _study(params, P0, q, Pi, fields, noise) -> ParameterSetStudy:
-    names = model.unknown_names(fields)
+def _study(params, P0, q, Pi, fields, noise, R_design=None, angles=(0.0, 0.0, 0.0)) -> ParameterSetStudy:
+    """One choice of unknowns; with ``R_design`` the three mount angles too.
+
+    ``Pi`` are the increments through the mount in use; the mount columns
+    take the design-rotation increments, recovered from them by undoing ``angles``.
+    """
+    mount = R_design is not None
+    names = model.unknown_names(fields, mount)
     J = model.jacobian(params, P0, q, Pi, fields)
+    if mount:
+        Rdev = model.rotate_increments(np.eye(3), np.eye(3), angles).T  # Rx Ry Rz
+        R = np.asarray(R_design, float)
+        Pi_design = Pi @ (R @ Rdev.T @ R.T).T
+        J = np.hstack([J, model.mount_jacobian(params, P0, q, Pi_design, R, angles)])
     Js = J * column_units(names)
-    s = np.linalg.svd(Js, compute_uv=False)
+    _, s, Vt = np.linalg.svd(Js, full_matrices=False)
+    _, Rq, piv = scipy.linalg.qr(Js, mode="economic", pivoting=True)
+    diag = np.abs(np.diag(Rq))
+    v = Vt[-1] / np.max(np.abs(Vt[-1]))
+    top = np.argsort(-np.abs(v))[:5]
+    weakest = [(names[j], float(v[j])) for j in top if abs(v[j]) > 0.05]
     Je = J / np.linalg.norm(J, axis=0)
     se_ = np.linalg.svd(Je, compute_uv=False)
     rank = int(np.sum(s > s[0] * RANK_TOL))
@@ -134,7 +160,8 @@ def _study(params, P0, q, Pi, fields, noise) -> ParameterSetStudy:
         Jp = np.linalg.pinv(J).reshape(len(names), 3, -1)
         cov = np.einsum("aik,kij,bjk->ab", Jp, W, Jp)
         std = np.sqrt(np.diag(cov))
-    return ParameterSetStudy(tuple(fields), names, rank, _condition(s), _condition(se_), std)
+    return ParameterSetStudy(tuple(fields), names, rank, _condition(s), _condition(se_), std,
+                             [names[j] for j in piv], diag / diag[0], weakest)
 
 
 def analyse(
@@ -143,6 +170,7 @@ def analyse(
     P0: np.ndarray | None = None,
     *,
     noise: float = 2e-5,
+    mount_rotation: np.ndarray | None = None,
 ) -> ObservabilityReport:
     """Observability of the full parameter set at ``params`` for the poses of ``data``.
 
@@ -156,8 +184,14 @@ def analyse(
         Reference platform position (m); default the FK of the reference pose.
     noise : float
         Standard deviation (m) of each increment component for the standard-error study.
+    mount_rotation : array-like, shape (3,), optional
+        The identified mount angles (rad): the increments are taken through
+        that mount (default: the design rotation ``data.R_robot_cam``).
     """
     q, Pi = data.q, data.increments()
+    angles = np.zeros(3) if mount_rotation is None else np.asarray(mount_rotation, float)
+    if mount_rotation is not None:
+        Pi = model.rotate_increments(Pi, data.R_robot_cam, angles)
     P0 = fk(params, q[data.reference]) if P0 is None else np.asarray(P0, dtype=float)
     names = model.unknown_names(FULL_FIELDS)
     J = model.jacobian(params, P0, q, Pi, FULL_FIELDS) * column_units(names)
@@ -186,6 +220,7 @@ def analyse(
         "full (a,b,h,theta0,H,phi + P0)": _study(params, P0, q, Pi, FULL_FIELDS, noise),
         "with phi (a,b,h,theta0,phi + P0)": _study(params, P0, q, Pi, WITH_PHI_FIELDS, noise),
         "paper (a,b,h,theta0 + P0)": _study(params, P0, q, Pi, PAPER_FREE_FIELDS, noise),
+        MOUNT_STUDY: _study(params, P0, q, Pi, PAPER_FREE_FIELDS, noise, data.R_robot_cam, angles),
     }
     return ObservabilityReport(
         names=names, n_poses=data.n_poses, rank=rank, singular_values=s, condition_scaled=_condition(s),

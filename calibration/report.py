@@ -63,12 +63,21 @@ def build_report(
     observability: dict | None = None,
     timings: dict | None = None,
     settings: dict | None = None,
+    truth_mount_rotation: np.ndarray | None = None,
 ) -> dict:
-    """The report as a JSON-ready dict (mm and degrees in the ``parameters`` table)."""
+    """The report as a JSON-ready dict (mm and degrees in the ``parameters`` table).
+
+    ``truth_mount_rotation`` (rad, shape (3,)) scores an identified mount
+    rotation (:attr:`CalibrationResult.mount_rotation`); default zero, the design mount.
+    """
     truth_U = None
+    mount = result.mount_rotation is not None
     if truth is not None:
         P0_t = fk(truth, data.q[data.reference]) if truth_P0 is None else np.asarray(truth_P0)
         truth_U = model.pack(truth, P0_t, result.free)
+        if mount:
+            t_mount = np.zeros(3) if truth_mount_rotation is None else np.asarray(truth_mount_rotation, float)
+            truth_U = np.concatenate([truth_U, t_mount])
     rows = []
     for j, name in enumerate(result.names):
         unit, s = _unit(name)
@@ -111,19 +120,38 @@ def build_report(
                      * _unit(f"{f}1")[1])
             for f in result.free
         }
-        report["max_abs_error"]["P0_mm"] = float(np.max(np.abs(err[-3:])) * 1e3)
+        report["max_abs_error"]["P0_mm"] = float(np.max(np.abs(err[result.P0_slice])) * 1e3)
         report["truth_params_si"] = truth.as_dict()
         dH = truth.H - result.params.H
         if np.any(np.abs(dH) > 1e-12) and "h" in result.free:
             # Only H - h is identifiable: with H fixed off the truth, the h that
             # describes the same robot is h_true - (H_true - H_fixed).
             report["h_equivalent_error_mm"] = ((result.params.h - (truth.h - dH)) * 1e3).tolist()
-        report["truth_P0_m"] = truth_U[-3:].tolist()
+        report["truth_P0_m"] = truth_U[result.P0_slice].tolist()
+    if mount:
+        report["mount_rotation"] = _mount_section(result, truth_U)
     for key, value in (("heldout", heldout), ("observability", observability), ("timings", timings),
                        ("settings", settings)):
         if value is not None:
             report[key] = value
     return report
+
+
+def _mount_section(result: CalibrationResult, truth_U: np.ndarray | None) -> dict:
+    """The identified mount rotation (deg): estimate, standard errors, truth and error."""
+    idx = [result.names.index(n) for n in model.MOUNT_NAMES]
+    deg = float(np.rad2deg(1.0))
+    out = {"convention": "R_robot_cam = R_design @ Rx(rx) @ Ry(ry) @ Rz(rz)",
+           "names": list(model.MOUNT_NAMES),
+           "estimate_deg": (result.U[idx] * deg).tolist(),
+           "std_error_deg": (result.std_errors[idx] * deg).tolist(),
+           "std_error_residual_deg": (result.std_errors_residual[idx] * deg).tolist(),
+           "estimate_rad": result.U[idx].tolist()}
+    if truth_U is not None:
+        err = (result.U[idx] - truth_U[idx]) * deg
+        out.update(truth_deg=(truth_U[idx] * deg).tolist(), error_deg=err.tolist(),
+                   max_abs_error_deg=float(np.max(np.abs(err))))
+    return out
 
 
 def _vec(v) -> str:
@@ -195,6 +223,20 @@ def report_markdown(report: dict, nominal: DeltaParams, calibrated: DeltaParams,
                       "the h that describes the same robot is h_true - (H_true - H_nominal). Errors of h "
                       "against it (mm): " + ", ".join(f"{v:.4f}" for v in report["h_equivalent_error_mm"]),
                       ""]
+    if "mount_rotation" in report:
+        m = report["mount_rotation"]
+        lines += ["## Camera mount rotation (identified with the kinematics)", "",
+                  f"{m['convention']} (deg):", "",
+                  "| angle | estimate | std err (spread) | std err (residual) |"
+                  + (" truth | error |" if "truth_deg" in m else ""),
+                  "|---|---:|---:|---:|" + ("---:|---:|" if "truth_deg" in m else "")]
+        for j, name in enumerate(m["names"]):
+            line = (f"| {name} | {m['estimate_deg'][j]:.4f} | {m['std_error_deg'][j]:.4f} | "
+                    f"{m['std_error_residual_deg'][j]:.4f} |")
+            if "truth_deg" in m:
+                line += f" {m['truth_deg'][j]:.4f} | {m['error_deg'][j]:.4f} |"
+            lines.append(line)
+        lines.append("")
     if "heldout" in report:
         lines += ["## Held-out position accuracy (FK vs the as-built robot)", ""]
         for group, h in report["heldout"].items():

@@ -95,6 +95,15 @@ class CalibrationResult:
     solve_time: float
     free: tuple[str, ...] = PAPER_FREE_FIELDS
     extra: dict = field(default_factory=dict)
+    #: The identified mount-rotation angles (rad, Rx·Ry·Rz after the design
+    #: rotation), shape (3,); None when the mount was taken as designed.
+    mount_rotation: np.ndarray | None = None
+
+    @property
+    def P0_slice(self) -> slice:
+        """Where P0 sits in U (the mount angles, when identified, follow it)."""
+        n = 3 * len(self.free)
+        return slice(n, n + 3)
 
     @property
     def std_errors(self) -> np.ndarray:
@@ -195,6 +204,7 @@ def solve(
     solver: str = "gn",
     weights: str = "none",
     free: Sequence[str] = PAPER_FREE_FIELDS,
+    mount_rotation: bool = False,
     max_iterations: int = 50,
     xtol: float = 1e-11,
     ftol: float = 1e-12,
@@ -217,6 +227,11 @@ def solve(
         fit leans on the precise directions.
     free : sequence of field names
         Per-leg fields to fit (default the paper's a, b, h, theta0).
+    mount_rotation : bool
+        Also fit the three small angles of the camera's rotation on its mount
+        (:data:`calibration.model.MOUNT_NAMES`, appended to U after P0; start
+        0, the design rotation ``data.R_robot_cam``): the increments become
+        ``R_design Rx Ry Rz R_design^T Pi`` (:func:`calibration.model.rotate_increments`).
     max_iterations : int
         Gauss–Newton iterations (and ~ the function-evaluation budget / 10 of scipy's).
     xtol : float
@@ -239,18 +254,27 @@ def solve(
     if weights not in WEIGHTS:
         raise ValueError(f"weights must be one of {list(WEIGHTS)}, got {weights!r}")
     free = tuple(free)
-    names = model.unknown_names(free)
+    names = model.unknown_names(free, mount_rotation)
     n = len(names)
+    n_core = n - 3 if mount_rotation else n  # legs + P0
     check_pose_set(data, n)
-    Pi = data.increments()
+    Pi_design = data.increments()
+    R_design = data.R_robot_cam
     q = data.q
     t_start = time.perf_counter()
     U0 = initial_guess(data, nominal, free)
+    if mount_rotation:
+        U0 = np.concatenate([U0, np.zeros(3)])
     scale = _scales(names)
+
+    def increments(U: np.ndarray) -> np.ndarray:
+        if not mount_rotation:
+            return Pi_design
+        return model.rotate_increments(Pi_design, R_design, U[n_core:])
 
     def unpack(U: np.ndarray) -> tuple[DeltaParams, np.ndarray]:
         try:
-            return model.unpack(U, nominal, free)
+            return model.unpack(U[:n_core], nominal, free)
         except InvalidParamsError as exc:
             raise CalibrationDivergedError(
                 f"the {solver} iteration left the space of valid robots ({exc}); the data may be "
@@ -258,16 +282,19 @@ def solve(
             ) from exc
 
     def raw_fun(U: np.ndarray) -> np.ndarray:
-        p, P0 = model.unpack_unchecked(U, nominal, free)
-        return model.residuals(p, P0, q, Pi)
+        p, P0 = model.unpack_unchecked(U[:n_core], nominal, free)
+        return model.residuals(p, P0, q, increments(U))
 
     def raw_jac(U: np.ndarray) -> np.ndarray:
-        p, P0 = model.unpack_unchecked(U, nominal, free)
-        return model.jacobian(p, P0, q, Pi, free)
+        p, P0 = model.unpack_unchecked(U[:n_core], nominal, free)
+        J = model.jacobian(p, P0, q, increments(U), free)
+        if mount_rotation:
+            J = np.hstack([J, model.mount_jacobian(p, P0, q, Pi_design, R_design, U[n_core:])])
+        return J
 
     k = data.n_poses
     if weights == "spread":
-        whiten = _whitener(data, *unpack(U0), Pi)
+        whiten = _whitener(data, *unpack(U0), Pi_design)
 
         def fun(U: np.ndarray) -> np.ndarray:
             return whiten(raw_fun(U))
@@ -278,7 +305,7 @@ def solve(
         f_scale = 3.0  # whitened residuals are in units of their sigma
     else:
         fun, jac = raw_fun, raw_jac
-        W0 = _noise_blocks(*unpack(U0), data, Pi)
+        W0 = _noise_blocks(*unpack(U0), data, Pi_design)
         # Huber scale: 3x the typical residual noise predicted from the measured
         # spread; floor 10 um of forearm misfit (2 b x 1e-5 m), or noise-free data
         # would make it an L1 fit.
@@ -300,6 +327,7 @@ def solve(
         U, converged, message = _scipy(fun, jac, U0, scale, solver, f_scale, max_iterations,
                                        xtol, ftol, log, record, unpack)
     params, P0 = unpack(U)
+    Pi = increments(U)
     phi = fun(U)
     J = jac(U)
     # Covariance of the (whitened) residuals: identity blocks when weighted.
@@ -308,15 +336,17 @@ def solve(
     chi2 = _chi2_per_dof(phi, W, n)
     # The reference pose's own vision error moves P0 (only P0) by R dc_ref.
     ref_cov = data.increment_covariances()[data.reference]
-    cov[-3:, -3:] += ref_cov
+    cov[n_core - 3:n_core, n_core - 3:n_core] += ref_cov
     elapsed = time.perf_counter() - t_start
     nominal_params, nominal_P0 = unpack(U0)
+    Pi0 = increments(U0)
     return CalibrationResult(
         params=params, P0=P0, names=names, U=U, U_initial=U0, covariance=cov,
         covariance_residual=cov_res, solver=solver, converged=converged, message=message,
-        iterations=log, misfit_initial=model.length_misfit(nominal_params, nominal_P0, q, Pi),
+        iterations=log, misfit_initial=model.length_misfit(nominal_params, nominal_P0, q, Pi0),
         misfit_final=model.length_misfit(params, P0, q, Pi), solve_time=elapsed, free=free,
         extra={"chi2_per_dof": chi2, "weights": weights},
+        mount_rotation=U[n_core:].copy() if mount_rotation else None,
     )
 
 

@@ -30,7 +30,8 @@ from calibration.report import build_report, heldout_errors, report_markdown, wr
 from calibration.solver import SOLVERS, WEIGHTS, CalibrationResult, solve
 from delta.asbuilt import AsBuilt, robot_from
 from delta.camera import BALL_RADIUS, Camera, CameraMount
-from delta.errors import RobotenisError
+from delta.errors import InvalidParamsError, RobotenisError
+from delta.jsonio import load_json_file, write_json
 from delta.kinematics import fk, ik
 from delta.params import DeltaParams
 from delta.workspace import sample_workspace
@@ -44,6 +45,10 @@ MAX_IMAGES = 5000
 MAX_HELDOUT = 100_000
 MAX_WORKERS = 64
 METHODS = ("exact", "paper", "naive")
+#: What ``identify`` may add to the paper's unknowns.
+IDENTIFY = ("mount-rotation",)
+#: The file holding an identified mount rotation (beside ``calibrated.json``).
+MOUNT_FILE = "mount_rotation.json"
 
 
 class CalibrateConfigError(RobotenisError):
@@ -86,6 +91,9 @@ class CalibrateConfig:
         Capture processes.
     exact_sim : bool
         Step the physics and render every frame (no static-scene shortcuts).
+    identify : tuple of str
+        Unknowns fitted besides the paper's (see :data:`IDENTIFY`):
+        ``"mount-rotation"`` fits the camera's three mount angles too.
     """
 
     robot: AsBuilt | DeltaParams | None = field(default_factory=DeltaParams.table1)
@@ -104,8 +112,13 @@ class CalibrateConfig:
     heldout: int = 200
     workers: int = 2
     exact_sim: bool = False
+    identify: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        bad = [x for x in self.identify if x not in IDENTIFY]
+        if bad or len(set(self.identify)) != len(self.identify):
+            raise CalibrateConfigError(f"identify must be distinct names among {list(IDENTIFY)}, "
+                                       f"got {list(self.identify)!r}")
         _check_int("poses", self.poses, 10, MAX_POSES, "the calibration needs at least 10 poses")
         _check_int("images", self.images, 1, MAX_IMAGES, "images averaged per pose")
         _check_int("heldout", self.heldout, 1, MAX_HELDOUT, "held-out poses per group")
@@ -148,10 +161,40 @@ class CalibrationRun:
     markdown: str
     data: CalibrationData
 
+    @property
+    def mount_rotation(self) -> tuple[float, float, float] | None:
+        """The identified mount angles (rad, Rx·Ry·Rz after the design rotation), or None."""
+        m = self.result.mount_rotation
+        return None if m is None else tuple(float(a) for a in m)
+
     def write(self, out: str | Path) -> dict[str, Path]:
         """Write ``calibrated.json``, ``calibration.json``, ``calibration.md`` and
-        ``calibration_data.json`` into ``out``; returns the paths by role."""
-        return write_outputs(out, self.result, self.report, self.markdown, self.data)
+        ``calibration_data.json`` into ``out`` (and :data:`MOUNT_FILE` when the
+        mount rotation was identified); returns the paths by role."""
+        paths = write_outputs(out, self.result, self.report, self.markdown, self.data)
+        if self.mount_rotation is not None:
+            paths["mount_rotation"] = Path(out) / MOUNT_FILE
+            write_mount_rotation(paths["mount_rotation"], self.mount_rotation)
+        return paths
+
+
+def write_mount_rotation(path: str | Path, angles) -> None:
+    """A mount-rotation file: ``{"mount_rotation": [rx, ry, rz]}`` (rad, Rx·Ry·Rz)."""
+    write_json(path, {"mount_rotation": [float(a) for a in angles]})
+
+
+def load_mount_rotation(path: str | Path) -> tuple[float, float, float]:
+    """Read a mount-rotation file (:func:`write_mount_rotation`); a bad file raises
+    :class:`delta.InvalidParamsError` naming it."""
+
+    def parse(d):
+        if not isinstance(d, dict) or set(d) != {"mount_rotation"}:
+            raise InvalidParamsError('a mount-rotation file holds exactly {"mount_rotation": '
+                                     f"[rx, ry, rz]}} (rad), got {str(d)[:80]}")
+        # AsBuilt validates three finite small angles (radians).
+        return AsBuilt(mount_rotation=d["mount_rotation"]).mount_rotation
+
+    return load_json_file(path, parse, InvalidParamsError, "mount-rotation file")
 
 
 def calibrate(config: CalibrateConfig, *, data: CalibrationData | None = None,
@@ -197,9 +240,10 @@ def calibrate(config: CalibrateConfig, *, data: CalibrationData | None = None,
         if notes:
             notes("the data carry no measured spread; using --weights none")
         weights = "none"
-    res = solve(data, config.nominal, solver=config.solver, weights=weights)
+    res = solve(data, config.nominal, solver=config.solver, weights=weights,
+                mount_rotation="mount-rotation" in config.identify)
     timings["solve_s"] = res.solve_time
-    obs = analyse(data, res.params, res.P0)
+    obs = analyse(data, res.params, res.P0, mount_rotation=res.mount_rotation)
     # The held-out poses are chosen with the datasheet camera whatever the software uses,
     # so that runs with different cameras are scored on the same poses.
     heldout = (_heldout(config.nominal, truth, res.params, config.seed, config.heldout, ball,
@@ -211,13 +255,15 @@ def calibrate(config: CalibrateConfig, *, data: CalibrationData | None = None,
                 "distance_range_cm": [config.distance_range[0] * 1e2, config.distance_range[1] * 1e2],
                 "vision": config.vision if captured else None,
                 "camera": "as-built (oracle)" if config.camera is None else config.camera.as_dict(),
-                "ball_radius_m": config.ball_radius}
+                "ball_radius_m": config.ball_radius, "identify": list(config.identify)}
     if info:
         settings["sim"] = {k: v for k, v in info.items() if k != "capture_wall_s"}
     vision_error = _vision_error(data, truth, info, ball) if info and truth is not None else None
     timings["total_s"] = time.perf_counter() - t_start
     report = build_report(res, data, config.nominal, truth=truth, heldout=heldout,
-                          observability=obs.as_dict(), timings=timings, settings=settings)
+                          observability=obs.as_dict(), timings=timings, settings=settings,
+                          truth_mount_rotation=(as_built.mount_rotation  # scoring only
+                                                if as_built is not None else None))
     if vision_error is not None:
         report["vision_error_vs_truth"] = vision_error
     md = report_markdown(report, config.nominal, res.params, truth, observability_text(obs))

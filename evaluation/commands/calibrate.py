@@ -25,11 +25,13 @@ from calibration.data import CalibrationData
 from calibration.poses import DEFAULT_BALL
 from calibration.solver import SOLVERS, WEIGHTS
 from evaluation.calibrate import (
+    IDENTIFY,
     MAX_HELDOUT,
     MAX_IMAGES,
     MAX_POSES,
     MAX_WORKERS,
     METHODS,
+    MOUNT_FILE,
     CalibrateConfig,
     CalibrateConfigError,
     calibrate,
@@ -48,7 +50,7 @@ from evaluation.commands.common import (
 )
 
 #: What ``calibrate`` writes into ``--out``.
-OUTPUTS = ("calibrated.json", "calibration.json", "calibration.md", "calibration_data.json")
+OUTPUTS = ("calibrated.json", "calibration.json", "calibration.md", "calibration_data.json", MOUNT_FILE)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -101,6 +103,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="step the physics and render every frame (no static-scene shortcuts; slower, "
                         "same numbers to measurement precision)")
     add_camera_options(p)
+    p.add_argument("--identify", action="append", choices=IDENTIFY, default=[], metavar="WHAT",
+                   help="also fit, with the kinematic parameters and from the same data: "
+                        "mount-rotation (the camera's three small rotation angles on its mount, "
+                        f"written to {MOUNT_FILE}; reported vs the truth in the report)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_force_option(p)
     p.set_defaults(func=run)
@@ -144,7 +150,8 @@ def config_from_args(args: argparse.Namespace) -> CalibrateConfig:
                            images=args.images, seed=args.seed, solver=args.solver, weights=args.weights,
                            method=args.method, vision=args.vision, ball=tuple(ball.tolist()),
                            distance_range=(lo * 1e-2, hi * 1e-2), heldout=args.heldout,
-                           workers=args.workers, exact_sim=args.exact_sim)
+                           workers=args.workers, exact_sim=args.exact_sim,
+                           identify=tuple(dict.fromkeys(args.identify)))
 
 
 def _summary(report: dict, paths: dict) -> None:
@@ -156,6 +163,12 @@ def _summary(report: dict, paths: dict) -> None:
         m = report["max_abs_error"]
         print("max |error| vs as-built: " + ", ".join(
             f"{k} {v:.4f} {'deg' if k == 'theta0' else 'mm'}" for k, v in m.items() if k != "P0_mm"))
+    if "mount_rotation" in report:
+        m = report["mount_rotation"]
+        line = "mount rotation (deg): " + ", ".join(f"{a:.4f}" for a in m["estimate_deg"])
+        if "truth_deg" in m:
+            line += " (truth " + ", ".join(f"{a:.4f}" for a in m["truth_deg"]) + ")"
+        print(line)
     for group, h in report.get("heldout", {}).items():
         print(f"held-out {group}: nominal RMS {h['nominal']['rms_mm']:.3f} mm, "
               f"calibrated RMS {h['calibrated']['rms_mm']:.4f} mm")
