@@ -141,7 +141,8 @@ def _study(params, P0, q, Pi, fields, noise, R_design=None, angles=(0.0, 0.0, 0.
         Pi_design = Pi @ (R @ Rdev.T @ R.T).T
         J = np.hstack([J, model.mount_jacobian(params, P0, q, Pi_design, R, angles)])
     Js = J * column_units(names)
-    _, s, Vt = np.linalg.svd(Js, full_matrices=False)
+    s = np.linalg.svd(Js, compute_uv=False)
+    Vt = np.linalg.svd(Js, full_matrices=False)[2]
     _, Rq, piv = scipy.linalg.qr(Js, mode="economic", pivoting=True)
     diag = np.abs(np.diag(Rq))
     v = Vt[-1] / np.max(np.abs(Vt[-1]))
