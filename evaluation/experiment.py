@@ -18,13 +18,14 @@ measurement of a frame where the ball was not found).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 
 from controller.tracker import TrackerSettings, TrackStep, VisualTracker
-from delta.camera import CAMERA_PERIOD
+from delta.asbuilt import AsBuilt
+from delta.camera import CAMERA_PERIOD, Camera
 from delta.errors import UnreachablePoseError
 from delta.interfaces import Frame, Window
 from delta.params import DeltaParams
@@ -213,7 +214,7 @@ class _FrameKeeper:
 
 
 def run_trial(
-    robot: DeltaParams,
+    robot: DeltaParams | AsBuilt,
     params: DeltaParams,
     trajectory: str | Path | Trajectory,
     *,
@@ -228,13 +229,19 @@ def run_trial(
     on_step=None,
     motion_params: DeltaParams | None = None,
     faults: str | None = None,
+    camera: Camera | None = None,
+    ball_radius: float | None = None,
+    mount_rotation: tuple[float, float, float] | None = None,
 ) -> TrialResult:
     """Run one tracking trial on the simulator.
 
     Parameters
     ----------
-    robot : DeltaParams
-        The as-built robot (the simulator's truth).
+    robot : DeltaParams or AsBuilt
+        The as-built robot (the simulator's truth). An :class:`AsBuilt` also
+        sets the true camera, ball radius and mount rotation the world renders
+        with; a bare ``DeltaParams`` keeps ``world_config``'s (default: the
+        datasheet camera, radius and mount).
     params : DeltaParams
         The parameter set the controller is given (nominal, calibrated, or
         ``robot`` itself as an oracle).
@@ -267,6 +274,14 @@ def run_trial(
     faults : str, optional
         Faults to inject in the simulator (the grammar of :mod:`sim.faults`);
         what the controller made of them is in ``TrialResult.events``.
+    camera : Camera, optional
+        The camera model the controller uses (a camera file, the datasheet);
+        None: the world's true camera (an oracle unless it is the datasheet's).
+    ball_radius : float, optional
+        The ball radius the controller uses (m); None: ``settings.ball_radius``.
+    mount_rotation : tuple of 3 float, optional
+        The mount rotation the controller uses (rad, ``R_design @ Rx Ry Rz``,
+        e.g. identified by the calibration); None: the design rotation.
 
     Raises
     ------
@@ -275,11 +290,13 @@ def run_trial(
         workspace (checked before the trial starts).
     """
     settings = settings or TrackerSettings()
+    if ball_radius is not None:
+        settings = replace(settings, ball_radius=float(ball_radius))
     if not (math.isfinite(duration) and duration > 0):
         raise SimError(f"duration must be a positive number of seconds, got {duration!r}")
     traj = resolve_trajectory(trajectory, seed)
     n = round(duration / CAMERA_PERIOD)
-    config = _trial_world(robot, traj, settings, world_config)
+    config = _trial_world(robot, traj, settings, world_config, camera, mount_rotation)
     recorder = _SeriesRecorder()
     images: list[KeptImage] = []
     failure = ""
@@ -318,12 +335,20 @@ def run_trial(
 SERIES = tuple(f.name for f in fields(TrialResult) if "series" in f.metadata)
 
 
-def _trial_world(robot: DeltaParams, traj: Trajectory, settings: TrackerSettings,
-                 world_config: WorldConfig | None) -> WorldConfig:
-    """The world of a trial: ``world_config`` with the as-built robot, started above the ball."""
+def _trial_world(robot: DeltaParams | AsBuilt, traj: Trajectory, settings: TrackerSettings,
+                 world_config: WorldConfig | None, camera: Camera | None = None,
+                 mount_rotation: tuple[float, float, float] | None = None) -> WorldConfig:
+    """The world of a trial: ``world_config`` with the as-built robot and the onboard
+    camera and mount, started above the ball."""
     base = world_config or WorldConfig()
-    base = WorldConfig(**{**base.__dict__, "params": robot})
-    home = start_pose(robot, traj.position(0.0), base, settings.distance)
+    truth = WorldConfig.as_built_fields(robot) if isinstance(robot, AsBuilt) else {"params": robot}
+    onboard: dict = {}
+    if camera is not None:
+        onboard["onboard_camera"] = camera
+    if mount_rotation is not None:
+        onboard["onboard_mount_rotation"] = tuple(float(a) for a in mount_rotation)
+    base = WorldConfig(**{**base.__dict__, **truth, **onboard})
+    home = start_pose(base.params, traj.position(0.0), base, settings.distance)
     return WorldConfig(**{**base.__dict__, "home": home})
 
 

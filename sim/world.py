@@ -100,6 +100,11 @@ class WorldConfig:
     mount_rotation : tuple of 3 float
         The camera's true rotation after the design one (rad): ``R_design @
         delta.asbuilt.rotation_xyz(mount_rotation)``; known only here.
+    onboard_mount_rotation : tuple of 3 float or None
+        The mount rotation the onboard software is configured with (rad, the
+        same convention; e.g. identified by ``calibrate --identify
+        mount-rotation``), which ``SimRobot.mount`` reports with the design
+        offset; None: the design rotation.
     steps_per_frame : int
         Physics steps per camera period (8: dt = 1.042 ms).
     home : tuple of 3 float
@@ -121,6 +126,7 @@ class WorldConfig:
     mount_deviation: tuple[float, float, float] = DEFAULT_MOUNT_DEVIATION
     mount_rotation: tuple[float, float, float] = (0.0, 0.0, 0.0)
     onboard_camera: Camera | None = None
+    onboard_mount_rotation: tuple[float, float, float] | None = None
     steps_per_frame: int = 8
     home: tuple[float, float, float] = DEFAULT_HOME
     ball_radius: float = BALL_RADIUS
@@ -141,6 +147,11 @@ class WorldConfig:
         rot = np.asarray(self.mount_rotation, float)
         if rot.shape != (3,) or not np.all(np.isfinite(rot)):
             raise SimError(f"mount_rotation must be 3 finite angles (rad), got {self.mount_rotation!r}")
+        if self.onboard_mount_rotation is not None:
+            rot = np.asarray(self.onboard_mount_rotation, float)
+            if rot.shape != (3,) or not np.all(np.isfinite(rot)):
+                raise SimError(f"onboard_mount_rotation must be 3 finite angles (rad), got "
+                               f"{self.onboard_mount_rotation!r}")
         onboard = self.onboard_camera
         if onboard is not None and (onboard.width, onboard.height) != (self.camera.width,
                                                                        self.camera.height):
@@ -152,8 +163,13 @@ class WorldConfig:
     def from_as_built(cls, robot: AsBuilt, onboard_camera: Camera | None = None,
                       **kwargs) -> WorldConfig:
         """The world of an as-built robot (true parameters, camera, ball radius, mount rotation)."""
-        return cls(params=robot.params, camera=robot.camera, ball_radius=robot.ball_radius,
-                   mount_rotation=robot.mount_rotation, onboard_camera=onboard_camera, **kwargs)
+        return cls(**cls.as_built_fields(robot), onboard_camera=onboard_camera, **kwargs)
+
+    @staticmethod
+    def as_built_fields(robot: AsBuilt) -> dict:
+        """The fields an as-built robot sets: its true parameters, camera, ball radius, mount rotation."""
+        return {"params": robot.params, "camera": robot.camera, "ball_radius": robot.ball_radius,
+                "mount_rotation": robot.mount_rotation}
 
     @staticmethod
     def steps_for(time_step: float) -> int:
@@ -172,6 +188,15 @@ class WorldConfig:
     def time_step(self) -> float:
         """Physics step (s)."""
         return CAMERA_PERIOD / self.steps_per_frame
+
+    @property
+    def onboard_mount(self) -> CameraMount:
+        """The mount the onboard software is configured with (design offset; rotation
+        ``onboard_mount_rotation`` after the design one, if given)."""
+        rot = self.onboard_mount_rotation
+        if rot is None or not any(rot):
+            return self.mount
+        return CameraMount(self.mount.R_robot_cam @ rotation_xyz(rot), self.mount.offset)
 
     @property
     def true_mount(self) -> CameraMount:
@@ -591,7 +616,9 @@ class SimRobot:
     camera : Camera
         The camera model the onboard software was given (``WorldConfig.onboard_camera``).
     mount : CameraMount
-        The *design* camera mount (the true offset differs; see :class:`Truth`).
+        The camera mount the onboard software was given: the *design* one, its
+        rotation replaced by ``WorldConfig.onboard_mount_rotation`` when set (the
+        true offset and rotation differ; see :class:`Truth`).
     frame_period : float
         Camera period (s).
     """
@@ -600,7 +627,7 @@ class SimRobot:
         self._world = world
         cfg = world.config
         self.camera = cfg.camera if cfg.onboard_camera is None else cfg.onboard_camera
-        self.mount = world.config.mount
+        self.mount = world.config.onboard_mount
         self.frame_period = CAMERA_PERIOD
 
     def read_resolvers(self) -> ResolverReading:

@@ -60,6 +60,26 @@ def add_camera_options(parser: argparse.ArgumentParser) -> None:
              "the simulator's true radius (an oracle, for diagnosis only)")
 
 
+def add_mount_option(parser: argparse.ArgumentParser) -> None:
+    """``--mount-rotation FILE|design|as-built``: the camera mount rotation the onboard software uses."""
+    parser.add_argument(
+        "--mount-rotation", default="design", metavar="FILE.json|design|as-built",
+        help="the camera's rotation on its mount the onboard software uses: a mount-rotation file "
+             "(calibrate --identify mount-rotation writes mount_rotation.json), design (the "
+             "default) or as-built (the simulator's true one: an oracle, for diagnosis only)")
+
+
+def onboard_mount_rotation(spec: str, robot: AsBuilt) -> tuple[float, float, float] | None:
+    """The mount rotation the software uses (rad; None: the design rotation)."""
+    if spec == "design":
+        return None
+    if spec == "as-built":
+        return robot.mount_rotation
+    from evaluation.calibrate import load_mount_rotation  # the file format lives with its writer
+
+    return load_mount_rotation(spec)
+
+
 def _radius(text: str) -> float | str:
     return "as-built" if text == "as-built" else float_in_range(1e-3, 0.2, "m")(text)
 

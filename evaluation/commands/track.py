@@ -24,12 +24,18 @@ from delta.camera import CAMERA_PERIOD
 from delta.errors import RobotenisError
 from evaluation.commands.common import (
     OutputDir,
+    add_camera_options,
     add_force_option,
+    add_mount_option,
     add_seed_option,
     finite_float,
     float_in_range,
     int_in_range,
+    load_as_built,
     load_params,
+    onboard_camera,
+    onboard_mount_rotation,
+    onboard_radius,
     write_json,
 )
 from evaluation.experiment import resolve_trajectory, run_trial
@@ -54,8 +60,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="one visual-servo tracking trial on the simulator (TIP, tracking error)",
         description=__doc__.split("\n\n")[1],
     )
-    p.add_argument("--robot", default="table1", metavar="FILE.json|nominal|table1",
-                   help="the as-built robot to simulate (default: table1)")
+    p.add_argument("--robot", default="table1", metavar="FILE.json|table1|table1-real|...",
+                   help="the as-built robot to simulate: parameters and optionally camera, "
+                        "ball_radius, mount_rotation (see calibrate --help; default: table1, "
+                        "with the datasheet camera)")
     p.add_argument("--params", default="as-built", metavar="nominal|as-built|FILE.json",
                    help="the parameter set the controller uses: nominal, as-built (the oracle: the "
                         "--robot truth itself) or a calibrated parameter file (default: as-built)")
@@ -86,14 +94,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "(kinds: drop, burst, occlude, jitter, latency, distractor, light, glitch, "
                         "saturate; grammar in the README); what the controller did is in "
                         "track.json 'events'")
+    add_camera_options(p)
+    add_mount_option(p)
     add_force_option(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
 
-    robot = load_params(args.robot)
-    params = robot if args.params in ("as-built", "oracle") else load_params(args.params)
+    robot = load_as_built(args.robot)
+    params = robot.params if args.params in ("as-built", "oracle") else load_params(args.params)
     label = args.params if args.params in ("nominal", "as-built", "table1", "oracle") else \
         f"file:{Path(args.params).name}"
     if not 0 <= args.settle < args.duration:
@@ -125,9 +135,12 @@ def _trial(args, robot, params, trajectory, settings, label: str, stage: Path):
     """Run the trial and write its files into ``stage``; the trial's result."""
 
     t0 = time.perf_counter()
+    camera = onboard_camera(args.camera, robot)
+    radius = onboard_radius(args.ball_radius, robot)
+    mount = onboard_mount_rotation(args.mount_rotation, robot)
     result = run_trial(robot, params, trajectory, seed=args.seed, duration=args.duration,
                        settings=settings, settle_time=args.settle, params_label=label,
-                       faults=args.faults)
+                       faults=args.faults, camera=camera, ball_radius=radius, mount_rotation=mount)
     wall = time.perf_counter() - t0
     metrics = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                for k, v in result.metrics().items()}
@@ -152,6 +165,9 @@ def _trial(args, robot, params, trajectory, settings, label: str, stage: Path):
         "settings": _settings_dict(settings),
         "wall_s": wall,
         "faults": args.faults,
+        "camera": args.camera if args.camera in ("datasheet", "as-built") else camera.as_dict(),
+        "ball_radius_m": radius,
+        "mount_rotation_rad": list(mount) if mount is not None else None,
         "injected": result.injected,
         "events": result.events,
     }
