@@ -3,13 +3,23 @@
 The main job. Steps, each reported with a progress bar on stderr:
 
 1. check the inputs (trajectories, output directory) before any long work;
-2. calibrate the as-built robot on the simulator the paper's way
-   (:mod:`evaluation.calibrate_sim`), giving the *calibrated* parameter set;
-3. track every trajectory with the nominal, calibrated and as-built (oracle)
+2. with ``camera="calibrate"``, calibrate the in-hand camera on a chessboard
+   (:mod:`evaluation.calibrate_camera`): the camera model every later step uses;
+3. calibrate the as-built robot on the simulator the paper's way
+   (:mod:`evaluation.calibrate_sim`), giving the *calibrated* parameter set
+   (and, with ``identify=("mount-rotation",)``, the camera's mount rotation);
+4. track every trajectory with the nominal, calibrated and as-built (oracle)
    parameter sets — the same seed, gains and filter for all three — in a
    process pool (one worker per core, single-threaded BLAS in each);
-4. pool the TIP sums into Table 2 and write ``table2.md``, ``table2.json``,
+5. pool the TIP sums into Table 2 and write ``table2.md``, ``table2.json``,
    ``trials.json``, the calibration report, PNG figures and a Rerun recording.
+
+The production path — the camera model, the ball radius, the mount rotation
+and the parameters the nominal and calibrated controllers use — holds only
+values the onboard software could know: the datasheet, the user's measured
+radius, the chessboard fit and the kinematic calibration. The simulator's
+truth goes into the worlds (what is rendered and simulated), the scoring and
+the as-built oracle row only.
 
 Results are written into a staging directory first and moved into ``--out``
 only when everything succeeded, so a failed run never leaves files that look
@@ -31,11 +41,13 @@ import numpy as np
 from tqdm import tqdm
 
 from controller.tracker import TrackerSettings
-from delta.camera import Camera
+from delta.asbuilt import AsBuilt, robot_from
+from delta.camera import BALL_RADIUS, Camera
 from delta.errors import RobotenisError
 from delta.jsonio import write_json
 from delta.params import DeltaParams, scale_errors
-from evaluation.calibrate import MAX_IMAGES, MAX_POSES, MAX_WORKERS, CalibrateConfig, calibrate
+from evaluation.calibrate import IDENTIFY, MAX_IMAGES, MAX_POSES, MAX_WORKERS, CalibrateConfig, calibrate
+from evaluation.calibrate_camera import CameraCalibrationConfig, calibrate_camera
 from evaluation.experiment import TrialResult, resolve_trajectory, run_trial
 from evaluation.figures import plot_errors, plot_tip
 from evaluation.outputs import OutputDir
@@ -56,6 +68,10 @@ class ReproduceError(RobotenisError):
 STANDARD_TRAJECTORIES = ("line", "circle", "figure-eight", "smooth-random")
 
 
+#: ``ReproduceConfig.camera`` choices besides a :class:`Camera`: the datasheet, the
+#: simulator's true camera (an oracle, for diagnosis only), or a chessboard calibration first.
+CAMERA_MODES = ("datasheet", "as-built", "calibrate")
+
 #: Longest tracking trial (s): an hour of 120 Hz frames is ~1.5 GB of time series.
 MAX_DURATION = 3600.0
 
@@ -72,9 +88,20 @@ class ReproduceConfig:
     factor (see :func:`delta.params.scale_errors`; 1 = ``robot`` as given). ``seed`` seeds
     the calibration and, offset per trajectory, the trials. ``workers``:
     processes (0: one per core).
+
+    The measurement chain (issue 14): ``robot`` may be an :class:`AsBuilt`
+    (true camera, ball radius, mount rotation); ``camera`` is what the
+    onboard software measures with — ``"datasheet"``, a :class:`Camera` (a
+    camera file), ``"calibrate"`` (a chessboard calibration on the simulator
+    first, ``camera_views`` views per board placement) or ``"as-built"`` (the
+    truth: an oracle); ``ball_radius`` the measured radius (m; None: the
+    datasheet's); ``identify`` what the kinematic calibration fits besides the
+    paper's unknowns (``("mount-rotation",)``: the identified mount is given to
+    the calibrated controller). The defaults keep the datasheet camera and the
+    design mount, the numbers of the paper's reproduction.
     """
 
-    robot: DeltaParams = field(default_factory=DeltaParams.table1, compare=False)
+    robot: DeltaParams | AsBuilt = field(default_factory=DeltaParams.table1, compare=False)
     robot_label: str = "table1"
     trajectories: tuple[str, ...] = STANDARD_TRAJECTORIES
     poses: int = 300
@@ -85,6 +112,10 @@ class ReproduceConfig:
     seed: int = 0
     workers: int = 0  # 0: one per core
     showcase: str | None = None  # trajectory whose world goes into the recording (default: first)
+    camera: str | Camera = "datasheet"
+    ball_radius: float | None = None
+    identify: tuple[str, ...] = ()
+    camera_views: int = 8
 
     @classmethod
     def quick(cls, **overrides) -> ReproduceConfig:
@@ -112,32 +143,60 @@ class ReproduceConfig:
             raise ReproduceError("at least one trajectory is needed")
         if len(set(self.trajectories)) != len(self.trajectories):
             raise ReproduceError(f"trajectories repeat: {list(self.trajectories)}")
+        if not isinstance(self.camera, Camera) and self.camera not in CAMERA_MODES:
+            raise ReproduceError(f"camera must be a Camera or one of {list(CAMERA_MODES)}, got "
+                                 f"{self.camera!r}")
+        if self.ball_radius is not None and not (isinstance(self.ball_radius, int | float)
+                                                 and 1e-3 <= self.ball_radius <= 0.2):
+            raise ReproduceError(f"ball radius must lie in [0.001, 0.2] m, got {self.ball_radius!r}")
+        if any(x not in IDENTIFY for x in self.identify):
+            raise ReproduceError(f"identify must be among {list(IDENTIFY)}, got {list(self.identify)}")
+        if not (isinstance(self.camera_views, int) and 1 <= self.camera_views <= 40):
+            raise ReproduceError(f"camera views per placement must be an integer in [1, 40], got "
+                                 f"{self.camera_views!r}")
         if self.showcase is not None and self.showcase not in self.trajectories:
             raise ReproduceError(f"showcase {self.showcase!r} is not one of the trajectories "
                                  f"{list(self.trajectories)}")
 
     def settings_dict(self) -> dict:
         """The settings as recorded in ``table2.json`` (the robot by its label)."""
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("robot", "robot_label")}
+        chain = ("camera", "ball_radius", "identify", "camera_views")
+        out = {f.name: getattr(self, f.name) for f in fields(self)
+               if f.name not in ("robot", "robot_label", *chain)}
         out["trajectories"] = list(self.trajectories)
         out["robot"] = self.robot_label
+        if self.measurement_chain:
+            out.update(camera=self.camera.as_dict() if isinstance(self.camera, Camera) else self.camera,
+                       ball_radius=self.ball_radius, identify=list(self.identify),
+                       camera_views=self.camera_views)
         return out
+
+    @property
+    def measurement_chain(self) -> bool:
+        """True when anything of issue 14's chain departs from the datasheet defaults."""
+        return (isinstance(self.robot, AsBuilt) or self.camera != "datasheet"
+                or self.ball_radius is not None or bool(self.identify))
 
 
 @dataclass(frozen=True)
 class _TrialJob:
-    robot: DeltaParams
+    robot: DeltaParams | AsBuilt
     params: DeltaParams
     label: str
     trajectory: str
     seed: int
     duration: float
     keep_images_every: int
+    #: What the controller measures with (None: run_trial's defaults, the world's own).
+    camera: Camera | None = None
+    ball_radius: float | None = None
+    mount_rotation: tuple[float, float, float] | None = None
 
 
 def _run_job(job: _TrialJob) -> tuple[str, str, TrialResult]:
     result = run_trial(job.robot, job.params, job.trajectory, seed=job.seed, duration=job.duration,
-                       keep_images_every=job.keep_images_every, params_label=job.label)
+                       keep_images_every=job.keep_images_every, params_label=job.label,
+                       camera=job.camera, ball_radius=job.ball_radius, mount_rotation=job.mount_rotation)
     return job.trajectory, job.label, result
 
 
@@ -221,8 +280,8 @@ UNITS = ("TIP = sum|e| / sum|v| T (eq. 23): e in mm, v in mm per visual sample (
 
 
 #: What ``reproduce`` writes into ``--out`` (an earlier run's files are replaced, others refused).
-OUTPUTS = ("as_built.json", "calibration", "table2.json", "table2.md", "trials.json", "tracking_error.png",
-           "tip.png", "reproduce.rrd")
+OUTPUTS = ("as_built.json", "camera", "calibration", "table2.json", "table2.md", "trials.json",
+           "tracking_error.png", "tip.png", "reproduce.rrd")
 
 
 def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace | None = None,
@@ -236,10 +295,11 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
     """
     t0 = time.perf_counter()
     nominal = DeltaParams.nominal()
-    robot = scale_errors(nominal, config.robot, config.error_scale)
-    cal_config = CalibrateConfig(robot=robot, nominal=nominal, poses=config.poses, images=config.images,
-                                 seed=config.seed, solver=config.solver,
-                                 workers=config.workers or CalibrateConfig.workers)
+    chain = config.measurement_chain
+    as_built = robot_from(config.robot)
+    as_built = replace(as_built, params=scale_errors(nominal, as_built.params, config.error_scale))
+    robot = as_built.params
+    radius = BALL_RADIUS if config.ball_radius is None else float(config.ball_radius)
     offset = WorldConfig().true_mount.offset
     for k, name in enumerate(config.trajectories):
         check_trackable(robot, resolve_trajectory(name, seed=config.seed + k), offset,
@@ -247,21 +307,44 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
     check_viewer_options(viewer or argparse.Namespace())
     output = OutputDir(out, OUTPUTS, force, "reproduce")
     with output as stage:
-        robot.to_json(stage / "as_built.json")
-        calibrated = _calibrate(cal_config, stage / "calibration", progress)
+        if chain:
+            as_built.to_json(stage / "as_built.json")
+        else:
+            robot.to_json(stage / "as_built.json")
+        camera = _onboard_camera(config, as_built, stage / "camera", progress)
+        cal_config = CalibrateConfig(robot=as_built if chain else robot, nominal=nominal, poses=config.poses,
+                                     images=config.images, seed=config.seed, solver=config.solver,
+                                     workers=config.workers or CalibrateConfig.workers,
+                                     camera=camera, ball_radius=radius, identify=tuple(config.identify))
+        cal = _calibrate(cal_config, stage / "calibration", progress)
         _log(progress, f"calibration done ({elapsed(t0)})")
-        sets = {"nominal": nominal, "calibrated": calibrated, "as_built": robot}
         showcase = config.showcase or config.trajectories[0]
-        jobs = [
-            _TrialJob(robot, params, label, name, config.seed + k, config.duration,
-                      keep_images_every=12 if name == showcase else 0)
-            for k, name in enumerate(config.trajectories) for label, params in sets.items()
-        ]
+        if chain:
+            # The nominal and calibrated controllers: the onboard camera, the measured radius and
+            # the design or identified mount. The as-built row is the oracle: the truth throughout.
+            onboard = {"nominal": (nominal, camera, radius, None),
+                       "calibrated": (cal.params, camera, radius, cal.mount_rotation),
+                       "as_built": (robot, as_built.camera, as_built.ball_radius, as_built.mount_rotation)}
+            jobs = [_TrialJob(as_built, params, label, name, config.seed + k, config.duration,
+                              keep_images_every=12 if name == showcase else 0, camera=cam,
+                              ball_radius=r, mount_rotation=m)
+                    for k, name in enumerate(config.trajectories)
+                    for label, (params, cam, r, m) in onboard.items()]
+        else:
+            sets = {"nominal": nominal, "calibrated": cal.params, "as_built": robot}
+            jobs = [
+                _TrialJob(robot, params, label, name, config.seed + k, config.duration,
+                          keep_images_every=12 if name == showcase else 0)
+                for k, name in enumerate(config.trajectories) for label, params in sets.items()
+            ]
         results = _track(jobs, config.workers, progress)
         _log(progress, f"tracking done ({elapsed(t0)})")
         cells = {name: {label: tip_cell(r) for label, r in row.items()} for name, row in results.items()}
         table = table2_json(cells, units=UNITS)
-        table["settings"] = {**config.settings_dict(), "as_built": robot.as_dict()}
+        table["settings"] = {**config.settings_dict(),
+                             "as_built": as_built.as_dict() if chain else robot.as_dict()}
+        if chain:
+            table["measurement_chain"] = _chain_summary(cal, camera, radius)
         ci = improvement_ci(results, seed=config.seed)
         table["aggregate"]["improvement_ci95"] = ci["ci95"]
         table["aggregate"]["improvement_ci_method"] = (f"paired bootstrap over {SEGMENT_S:g} s blocks of the "
@@ -269,7 +352,7 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
         table["stable"] = {name: {label: bool(r.stable) for label, r in row.items()}
                            for name, row in results.items()}
         table["wall_time_s"] = time.perf_counter() - t0
-        _write_outputs(stage, table, cells, results, robot, showcase, viewer)
+        _write_outputs(stage, table, cells, results, as_built, showcase, viewer)
     print(table2_markdown(cells))
     agg = table["aggregate"]
     lo, hi = agg["improvement_ci95"]
@@ -284,8 +367,38 @@ def _log(progress: bool, message: str) -> None:
         print(f"reproduce: {message}", file=sys.stderr)
 
 
-def _calibrate(config: CalibrateConfig, out: Path, progress: bool) -> DeltaParams:
-    """Calibrate on the simulator, write the calibration's files into ``out``; the calibrated set."""
+def _onboard_camera(config: ReproduceConfig, as_built: AsBuilt, out: Path, progress: bool) -> Camera:
+    """The camera model the onboard software uses; a chessboard calibration when asked
+    (its files written into ``out``)."""
+    if isinstance(config.camera, Camera):
+        return config.camera
+    if config.camera == "datasheet":
+        return Camera.default()
+    if config.camera == "as-built":
+        return as_built.camera  # the oracle, for diagnosis only
+    run = calibrate_camera(CameraCalibrationConfig(robot=as_built, views=config.camera_views,
+                                                   seed=config.seed))
+    out.mkdir(parents=True, exist_ok=True)
+    run.camera.to_json(out / "camera.json")
+    write_json(out / "camera_report.json", run.report)
+    _log(progress, f"camera calibrated: RMS reprojection {run.report['rms_reprojection_px']:.3f} px")
+    return run.camera  # the fit only: the report's truth columns are scoring
+
+
+def _chain_summary(cal, camera: Camera, radius: float) -> dict:
+    """What the calibrated controller was given, and the calibration's errors vs the truth."""
+    rep = cal.report
+    out = {"camera": camera.as_dict(), "ball_radius_m": radius,
+           "mount_rotation_rad": list(cal.mount_rotation) if cal.mount_rotation is not None else None,
+           "max_abs_error": rep.get("max_abs_error"),
+           "heldout_rms_mm": {g: h["calibrated"]["rms_mm"] for g, h in rep.get("heldout", {}).items()}}
+    if "mount_rotation" in rep:
+        out["mount_rotation_report"] = rep["mount_rotation"]
+    return out
+
+
+def _calibrate(config: CalibrateConfig, out: Path, progress: bool):
+    """Calibrate on the simulator, write the calibration's files into ``out``; the run."""
     bar = tqdm(total=config.poses, unit="pose", desc="capture", file=sys.stderr) if progress else None
     try:
         run = calibrate(config, progress=bar.update if bar else None)
@@ -293,7 +406,7 @@ def _calibrate(config: CalibrateConfig, out: Path, progress: bool) -> DeltaParam
         if bar:
             bar.close()
     run.write(out)
-    return run.params
+    return run
 
 
 def _track(jobs: Sequence[_TrialJob], workers: int, progress: bool) -> dict[str, dict[str, TrialResult]]:
@@ -306,7 +419,7 @@ def _track(jobs: Sequence[_TrialJob], workers: int, progress: bool) -> dict[str,
             bar.close()
 
 
-def _write_outputs(out: Path, table: dict, cells, results, robot: DeltaParams, showcase: str,
+def _write_outputs(out: Path, table: dict, cells, results, robot: AsBuilt, showcase: str,
                    viewer: argparse.Namespace | None) -> None:
     write_json(out / "table2.json", table)
     (out / "table2.md").write_text("# Table 2 — TIP, nominal vs calibrated vs as-built\n\n"
@@ -317,6 +430,6 @@ def _write_outputs(out: Path, table: dict, cells, results, robot: DeltaParams, s
     plot_tip(cells, out / "tip.png")
     rec = open_recording(viewer or argparse.Namespace(), out / "reproduce.rrd", recording_id="reproduce")
     if rec is not None:
-        log_trials(rec, results[showcase], robot=robot, camera=Camera.default(),
-                   mount=WorldConfig().true_mount)
+        log_trials(rec, results[showcase], robot=robot.params, camera=robot.camera,
+                   mount=WorldConfig.from_as_built(robot).true_mount)
         rec.disconnect()

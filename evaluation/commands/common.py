@@ -55,7 +55,7 @@ def add_camera_options(parser: argparse.ArgumentParser) -> None:
              "camera.json), datasheet (Camera.default(), the default) or as-built (the simulator's "
              "true camera: an oracle, for diagnosis only)")
     parser.add_argument(
-        "--ball-radius", type=_radius, default=None, metavar="R|as-built",
+        "--ball-radius", type=radius_or_as_built, default=None, metavar="R|as-built",
         help=f"the ball's radius as measured (m; default: the datasheet's {BALL_RADIUS}); as-built: "
              "the simulator's true radius (an oracle, for diagnosis only)")
 
@@ -80,7 +80,8 @@ def onboard_mount_rotation(spec: str, robot: AsBuilt) -> tuple[float, float, flo
     return load_mount_rotation(spec)
 
 
-def _radius(text: str) -> float | str:
+def radius_or_as_built(text: str) -> float | str:
+    """argparse type of ``--ball-radius``: metres in [0.001, 0.2] or ``as-built``."""
     return "as-built" if text == "as-built" else float_in_range(1e-3, 0.2, "m")(text)
 
 

@@ -5,17 +5,24 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from evaluation.calibrate import MAX_IMAGES, MAX_POSES, MAX_WORKERS
+from delta.camera import Camera
+from evaluation.calibrate import IDENTIFY, MAX_IMAGES, MAX_POSES, MAX_WORKERS
 from evaluation.commands.common import (
     add_force_option,
-    add_robot_option,
     add_seed_option,
     float_in_range,
     int_in_range,
-    load_params,
+    load_as_built,
+    radius_or_as_built,
 )
 from evaluation.recording import add_viewer_options
-from evaluation.reproduce import MAX_DURATION, STANDARD_TRAJECTORIES, ReproduceConfig, reproduce
+from evaluation.reproduce import (
+    MAX_DURATION,
+    STANDARD_TRAJECTORIES,
+    ReproduceConfig,
+    ReproduceError,
+    reproduce,
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -27,8 +34,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "and print Table 2 (TIP, eq. 23) beside the paper's. Writes table2.md, table2.json, "
         "trials.json, the calibration report, PNG figures and a Rerun recording to --out.",
     )
-    add_robot_option(p)
+    p.add_argument("--robot", default="table1", metavar="FILE.json|table1|table1-real|...",
+                   help="the as-built robot: parameters and optionally camera, ball_radius, "
+                        "mount_rotation (table1-real: table1 with the realistic as-built camera, radius "
+                        "and mount rotation); default table1, with the datasheet camera")
     add_seed_option(p)
+    p.add_argument("--camera", default="datasheet", metavar="FILE.json|datasheet|calibrate|as-built",
+                   help="the camera model the onboard software uses: a camera file, datasheet (the "
+                        "default), calibrate (a chessboard calibration on the simulator first) or "
+                        "as-built (the simulator's true camera: an oracle, for diagnosis only)")
+    p.add_argument("--ball-radius", type=radius_or_as_built, default=None, metavar="R|as-built",
+                   help="the ball's radius as measured (m; default: the datasheet's); as-built: the "
+                        "truth (an oracle)")
+    p.add_argument("--identify", action="append", choices=IDENTIFY, default=[], metavar="WHAT",
+                   help="also fit in the kinematic calibration: mount-rotation (the camera's rotation "
+                        "on its mount, then given to the calibrated controller)")
+    p.add_argument("--chain", action="store_true",
+                   help="the whole measurement chain with no oracle value: --camera calibrate "
+                        "--identify mount-rotation (give the measured --ball-radius)")
     p.add_argument("--out", type=Path, default=Path("results"), metavar="DIR",
                    help="output directory (default: results)")
     p.add_argument("--quick", action="store_true",
@@ -60,8 +83,21 @@ def run(args: argparse.Namespace) -> int:
                  if v is not None}
     if args.trajectories:
         overrides["trajectories"] = tuple(args.trajectories)
+    robot = load_as_built(args.robot)
+    camera_spec = "calibrate" if args.chain else args.camera
+    identify = tuple(dict.fromkeys([*args.identify, *(["mount-rotation"] if args.chain else [])]))
+    if args.chain and args.camera not in ("datasheet", "calibrate"):
+        raise ReproduceError(f"--chain calibrates the camera; drop --camera {args.camera}")
+    if args.ball_radius == "as-built":
+        radius = robot.ball_radius  # the oracle, for diagnosis only
+    else:
+        radius = args.ball_radius
+    camera = (camera_spec if camera_spec in ("datasheet", "calibrate", "as-built")
+              else Camera.from_json(camera_spec))
+    ideal_builtin = args.robot in ("nominal", "table1", "as-built", "ideal-camera")
     overrides.update(seed=args.seed, solver=args.solver, workers=args.workers,
-                     robot=load_params(args.robot), robot_label=args.robot)
+                     robot=robot.params if ideal_builtin else robot, robot_label=args.robot,
+                     camera=camera, ball_radius=radius, identify=identify)
     config = ReproduceConfig.quick(**overrides) if args.quick else ReproduceConfig(**overrides)
     reproduce(config, args.out, viewer=args, progress=not args.quiet, force=args.force)
     return 0
