@@ -113,9 +113,12 @@ def run(args: argparse.Namespace) -> int:
     trajectory = resolve_trajectory(args.trajectory, args.seed)  # bad name/CSV: fail before any I/O
     if args.faults is not None:
         parse_faults(args.faults)  # a bad SPEC: one line, exit 2, before any I/O
+    # What the onboard software measures with; bad files fail here, before any I/O.
+    onboard = (onboard_camera(args.camera, robot), onboard_radius(args.ball_radius, robot),
+               onboard_mount_rotation(args.mount_rotation, robot))
     out = OutputDir(args.out, OUTPUTS, args.force, "track")  # checked before minutes of work
     with out as stage:
-        result = _trial(args, robot, params, trajectory, settings, label, stage)
+        result = _trial(args, robot, params, trajectory, settings, label, stage, onboard)
     print(f"{result.trajectory}, controller params {label}, {args.duration:g} s (metrics after "
           f"{args.settle:g} s):")
     print(f"  TIP {_fmt(result.tip, '.4f')} (true {_fmt(result.tip_true, '.4f')}); error RMS "
@@ -131,13 +134,14 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _trial(args, robot, params, trajectory, settings, label: str, stage: Path):
-    """Run the trial and write its files into ``stage``; the trial's result."""
+def _trial(args, robot, params, trajectory, settings, label: str, stage: Path, onboard):
+    """Run the trial and write its files into ``stage``; the trial's result.
+
+    ``onboard``: the (camera, ball radius, mount rotation or None) the controller uses.
+    """
 
     t0 = time.perf_counter()
-    camera = onboard_camera(args.camera, robot)
-    radius = onboard_radius(args.ball_radius, robot)
-    mount = onboard_mount_rotation(args.mount_rotation, robot)
+    camera, radius, mount = onboard
     result = run_trial(robot, params, trajectory, seed=args.seed, duration=args.duration,
                        settings=settings, settle_time=args.settle, params_label=label,
                        faults=args.faults, camera=camera, ball_radius=radius, mount_rotation=mount)
