@@ -18,7 +18,8 @@ are the input's effect, not resampling. Inputs:
 For each row: the largest calibrated-parameter errors (a, b, h in mm; theta0 in
 deg) and the held-out RMS position error in the calibration region (mm), and
 the slope of the held-out error per 0.1 % / 0.1 px / 0.1 mm... relative to the
-error-free row. Writes ``--out`` (JSON) and prints a Markdown table.
+error-free row. Writes ``--out`` (JSON) and its figure (``.png`` beside it) and
+prints a Markdown table; ``--plot FILE.json`` only redraws the figure of a stored run.
 Run with ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``.
 """
 
@@ -74,6 +75,36 @@ def run_one(true: dict, identify: tuple, args) -> dict:
     return out
 
 
+def plot(result: dict, path: Path) -> None:
+    """Held-out RMS vs input error, one panel per input (the error-free baseline at 0)."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only; never open a window
+    import matplotlib.pyplot as plt
+
+    names = list(dict.fromkeys(r["input"] for r in result["rows"]))
+    cols = 4
+    rows_ = -(-len(names) // cols)
+    fig, grid = plt.subplots(rows_, cols, figsize=(2.8 * cols, 2.5 * rows_), squeeze=False)
+    axes = grid.ravel()
+    for ax in axes[len(names):]:
+        ax.set_visible(False)
+    for ax, name in zip(axes, names, strict=False):
+        rows = [r for r in result["rows"] if r["input"] == name]
+        base = result["baseline_identified" if rows[0]["identify"] else "baseline"]["heldout_rms_mm"]
+        ax.plot([0] + [r["value"] for r in rows], [base] + [r["heldout_rms_mm"] for r in rows], "o-")
+        ax.axhline(0.1, color="grey", lw=0.8, ls="--")
+        ax.set_title(name.replace(", not", ",\nnot").replace(", identified", ",\nidentified"), fontsize=8)
+        ax.set_xlabel(f"error [{rows[0]['unit']}]", fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in grid[:, 0]:
+        ax.set_ylabel("held-out RMS [mm]", fontsize=8)
+    fig.suptitle("calibration held-out error vs one input's error (dashed: 0.1 mm goal)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--poses", type=int, default=60)
@@ -83,7 +114,12 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only", default=None, help="run only the sweeps whose name contains this")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/sensitivity.json"))
+    ap.add_argument("--plot", type=Path, default=None, metavar="FILE.json",
+                    help="only redraw the figure of a stored run")
     args = ap.parse_args()
+    if args.plot is not None:
+        plot(json.loads(args.plot.read_text()), args.plot.with_suffix(".png"))
+        return
     base = run_one({}, (), args)
     base_id = run_one({}, ("mount-rotation",), args)
     rows = []
@@ -102,6 +138,7 @@ def main() -> None:
               "baseline_identified": base_id, "rows": rows}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
+    plot(result, args.out.with_suffix(".png"))
     print(f"\nbaseline (datasheet = truth): held-out {base['heldout_rms_mm']:.3f} mm; with the mount "
           f"identified {base_id['heldout_rms_mm']:.3f} mm ({args.poses} poses x {args.images} images)\n")
     print("| input | error | max Δa | max Δb | max Δh | max Δθ0 (deg) | held-out RMS | slope |")
