@@ -257,6 +257,13 @@ def observability_text(rep: ObservabilityReport) -> str:
             worst = "rank deficient: not all identifiable"
         lines.append(f"| {key} | {st.rank}/{len(st.names)} | {st.condition_scaled:.3g} | "
                      f"{st.condition_equilibrated:.3g} | {worst} |")
+    mst = rep.studies.get(MOUNT_STUDY)
+    if mst is not None and mst.weakest:
+        lines += ["", "With the mount rotation: QR pivot order (weakest last) "
+                  + ", ".join(f"{n} {m:.2g}" for n, m in zip(mst.pivot_order, mst.pivot_magnitudes,
+                                                              strict=False))
+                  + "; weakest combination (smallest singular vector of the scaled J) "
+                  + ", ".join(f"{n} {w:+.2f}" for n, w in mst.weakest) + "."]
     lines += [
         "",
         "Reading: H_i cannot be told from h_i at all (only H_i - h_i enters eq. 4), so H stays "
@@ -266,6 +273,13 @@ def observability_text(rep: ObservabilityReport) -> str:
         "phi_1 = 0), so any yaw error of the separately measured R_robot_cam would go straight "
         "into phi. The paper's choice — fit (a, b, h, theta0, P0), keep phi and H nominal — "
         "loses nothing the data can honestly give.",
+        "",
+        "Mount rotation (`calibrate --identify mount-rotation`): the three small angles of the "
+        "camera's rotation on its mount are identifiable together with the paper's set (the "
+        f"'{MOUNT_STUDY}' row: full rank); the increments' directions fix them. The price is a "
+        "worse conditioning, mostly of theta0, h and the lateral P0 (a tilt of the camera looks "
+        "much like a lateral shift of the reference pose plus arm offsets: the weakest "
+        "combination above). Never free phi with them: a common phi offset is a yaw of the camera.",
         "",
         "Scale: eq. (4) is homogeneous in lengths and only H - h enters, so increments too large "
         "by a factor (1 + s) are fitted exactly by the robot scaled by (1 + s) (a, b, H - h, P0). "
