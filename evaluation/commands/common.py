@@ -75,7 +75,8 @@ def onboard_mount_rotation(spec: str, robot: AsBuilt) -> tuple[float, float, flo
         return None
     if spec == "as-built":
         return robot.mount_rotation
-    from evaluation.calibrate import load_mount_rotation  # the file format lives with its writer
+    # Lazy: evaluation.calibrate pulls in the simulator, which most commands never need.
+    from evaluation.calibrate import load_mount_rotation
 
     return load_mount_rotation(spec)
 
