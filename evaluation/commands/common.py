@@ -55,12 +55,34 @@ def add_camera_options(parser: argparse.ArgumentParser) -> None:
              "camera.json), datasheet (Camera.default(), the default) or as-built (the simulator's "
              "true camera: an oracle, for diagnosis only)")
     parser.add_argument(
-        "--ball-radius", type=_radius, default=None, metavar="R|as-built",
+        "--ball-radius", type=radius_or_as_built, default=None, metavar="R|as-built",
         help=f"the ball's radius as measured (m; default: the datasheet's {BALL_RADIUS}); as-built: "
              "the simulator's true radius (an oracle, for diagnosis only)")
 
 
-def _radius(text: str) -> float | str:
+def add_mount_option(parser: argparse.ArgumentParser) -> None:
+    """``--mount-rotation FILE|design|as-built``: the camera mount rotation the onboard software uses."""
+    parser.add_argument(
+        "--mount-rotation", default="design", metavar="FILE.json|design|as-built",
+        help="the camera's rotation on its mount the onboard software uses: a mount-rotation file "
+             "(calibrate --identify mount-rotation writes mount_rotation.json), design (the "
+             "default) or as-built (the simulator's true one: an oracle, for diagnosis only)")
+
+
+def onboard_mount_rotation(spec: str, robot: AsBuilt) -> tuple[float, float, float] | None:
+    """The mount rotation the software uses (rad; None: the design rotation)."""
+    if spec == "design":
+        return None
+    if spec == "as-built":
+        return robot.mount_rotation
+    # Lazy: evaluation.calibrate pulls in the simulator, which most commands never need.
+    from evaluation.calibrate import load_mount_rotation
+
+    return load_mount_rotation(spec)
+
+
+def radius_or_as_built(text: str) -> float | str:
+    """argparse type of ``--ball-radius``: metres in [0.001, 0.2] or ``as-built``."""
     return "as-built" if text == "as-built" else float_in_range(1e-3, 0.2, "m")(text)
 
 
