@@ -26,6 +26,8 @@ SUBPIX_HALF_WINDOW = 6
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-5)
 #: A view whose reprojection RMS exceeds this many times the median is refused.
 OUTLIER_FACTOR = 3.0
+#: Rounds of outlier rejection, each followed by a refit of the remaining views.
+REJECTION_PASSES = 2
 #: Intrinsics estimated; k3 is held at the starting camera's value (0 for the
 #: datasheet lens: a 5th radial term is not resolvable over this field of view
 #: and only adds variance to k1, k2).
@@ -106,7 +108,7 @@ def calibrate_views(board_points: np.ndarray, views: list[np.ndarray | None], gu
     used = [i for i, v in enumerate(views) if v is not None]
     size = (guess.width, guess.height)
     obj_all = np.asarray(board_points, np.float64)  # float32 would round corners to ~3e-5 px
-    for _attempt in range(2):
+    for attempt in range(REJECTION_PASSES + 1):
         if len(used) < min_views:
             raise CameraCalibrationError(f"only {len(used)} usable chessboard views (need at least "
                                          f"{min_views}); use more poses or check the board is in view")
@@ -115,8 +117,8 @@ def calibrate_views(board_points: np.ndarray, views: list[np.ndarray | None], gu
         rms, K, dist, rvecs, tvecs, std, per_view = _fit(obj, img, size, guess, flags)
         limit = OUTLIER_FACTOR * float(np.median(per_view))
         bad = [i for i, e in zip(used, per_view, strict=True) if e > limit]
-        if not bad:
-            break
+        if not bad or attempt == REJECTION_PASSES:
+            break  # the result is always the fit of exactly the views in ``used``
         rejected += [(i, f"reprojection RMS {e:.3f} px > {OUTLIER_FACTOR:g} x the median")
                      for i, e in zip(used, per_view, strict=True) if e > limit]
         used = [i for i in used if i not in bad]

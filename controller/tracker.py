@@ -54,6 +54,7 @@ mount; it never sees the simulator's truth.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from collections.abc import Callable
@@ -198,9 +199,7 @@ class TrackerSettings:
         ServoLaw(self.gain, self.distance)  # validates gain and distance
 
     def replace(self, **changes) -> TrackerSettings:
-        from dataclasses import replace
-
-        return replace(self, **changes)
+        return dataclasses.replace(self, **changes)
 
 
 @dataclass(frozen=True)
@@ -299,7 +298,6 @@ class VisualTracker:
         self.robot = robot
         self.params = params
         self.motion_params = motion_params
-        self._anchor: tuple[np.ndarray, np.ndarray] | None = None  # (q_k, fk(params, q_k)) of the last frame
         self.settings = settings or TrackerSettings()
         s = self.settings
         self.measure = measure or _default_measure()
@@ -330,9 +328,8 @@ class VisualTracker:
         self._started_tracking = False
         self._qd_sent: np.ndarray | None = None  # the joint rate last commanded (rad/s)
         self._recover_until = -math.inf
-        from dataclasses import replace
-
-        self._recovery_limits = replace(s.limits, max_accel=s.limits.max_accel * s.recovery_accel_fraction)
+        self._recovery_limits = dataclasses.replace(
+            s.limits, max_accel=s.limits.max_accel * s.recovery_accel_fraction)
 
     # ------------------------------------------------------------ plan
     def _ref(self, t: float) -> np.ndarray:
@@ -471,7 +468,6 @@ class VisualTracker:
         c_meas = self._measure(frame)
         q_k = self._check_reading(frame.index, t_k, np.asarray(frame.q, dtype=float), c_meas)
         P_model = fk(self.params, q_k)
-        self._anchor = (q_k, P_model)
         if gap and self._qd_sent is not None:
             self._reanchor(t_k, q_k, P_model)
         cam_k = P_model + self.offset
@@ -511,7 +507,8 @@ class VisualTracker:
         step the reference (measured: 155 m/s^2 after a 24-frame burst). The
         new plan starts at ``fk(q_k)`` with the velocity of the joint ramp.
         """
-        v = jacobian(self.params, q_k) @ self._qd_sent
+        mapping = self.params if self.motion_params is None else self.motion_params  # what made qd_sent
+        v = jacobian(mapping, q_k) @ self._qd_sent
         self._ramps.clear()
         self._ramps.append(_Ramp(t_k, P_model, v))
 
@@ -623,7 +620,7 @@ class VisualTracker:
     def _actuate(self) -> tuple[np.ndarray, np.ndarray]:
         """Send the plan whose time has come as a joint ramp; returns ``(q_ref, qd_ref)`` (rad, rad/s)."""
         t_now = float(self.robot.read_resolvers().t)
-        if self._anchor is not None and self._t_prev is not None and t_now - self._t_prev > 0.5 * self.T:
+        if self._t_prev is not None and t_now - self._t_prev > 0.5 * self.T:
             self._event(t_now, "timing", "compensate", late_s=t_now - self._t_prev)
         P_now = self._ref(t_now)
         v_now = next((r.v for r in reversed(self._ramps) if r.t0 <= t_now + 1e-9), self._ramps[0].v)

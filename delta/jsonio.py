@@ -151,6 +151,7 @@ def write_json(path: str | Path, data: object) -> None:
     file holds must be one that :func:`read_json` reads back.
     """
     path = Path(path)
+    text = json.dumps(data, indent=2, allow_nan=False) + "\n"  # refuses NaN before anything is written
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    tmp.write_text(text)
     os.replace(tmp, path)

@@ -249,7 +249,8 @@ def segment_sums(result: TrialResult, seconds: float = SEGMENT_S) -> np.ndarray:
     keep = result.t >= result.settle_time
     block = np.floor((result.t[keep] - result.settle_time) / seconds).astype(int)
     e, v = result.error_vis[keep], result.ball_est_vel[keep]
-    return np.array([tip_sums(e[block == b], v[block == b]) for b in np.unique(block)])
+    sums = np.array([tip_sums(e[block == b], v[block == b]) for b in np.unique(block)]).reshape(-1, 2)
+    return sums[sums[:, 1] > 0]  # a block with the ball lost throughout has nothing to score
 
 
 def improvement_ci(results: dict[str, dict[str, TrialResult]], base: str = "nominal",
@@ -267,6 +268,8 @@ def improvement_ci(results: dict[str, dict[str, TrialResult]], base: str = "nomi
         b.append(sb[:n])
         i.append(si[:n])
         strata += [name] * n
+    if not strata:
+        return {"ci95": [math.nan, math.nan]}
     return paired_improvement(np.concatenate(b), np.concatenate(i), np.array(strata), seed=seed)
 
 
@@ -346,7 +349,7 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
         if chain:
             table["measurement_chain"] = _chain_summary(cal, camera, radius)
         ci = improvement_ci(results, seed=config.seed)
-        table["aggregate"]["improvement_ci95"] = ci["ci95"]
+        table["aggregate"]["improvement_ci95"] = [v if math.isfinite(v) else None for v in ci["ci95"]]
         table["aggregate"]["improvement_ci_method"] = (f"paired bootstrap over {SEGMENT_S:g} s blocks of the "
                                                        "trials, stratified by trajectory")
         table["stable"] = {name: {label: bool(r.stable) for label, r in row.items()}
@@ -355,9 +358,10 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
         _write_outputs(stage, table, cells, results, as_built, showcase, viewer)
     print(table2_markdown(cells))
     agg = table["aggregate"]
-    lo, hi = agg["improvement_ci95"]
-    print(f"\naggregate improvement {agg['improvement_pct']:+.1f} % (95 % CI {lo:+.1f} … {hi:+.1f} %, "
-          f"paired {SEGMENT_S:g} s blocks; across ball motions: robotenis study protocol)")
+    if None not in agg["improvement_ci95"]:
+        lo, hi = agg["improvement_ci95"]
+        print(f"\naggregate improvement {agg['improvement_pct']:+.1f} % (95 % CI {lo:+.1f} … {hi:+.1f} %, "
+              f"paired {SEGMENT_S:g} s blocks; across ball motions: robotenis study protocol)")
     print(f"\nresults in {out}/: {', '.join(p.name for p in output.written)} — {elapsed(t0)}")
     return table
 

@@ -17,7 +17,8 @@ drop        p, t (0), dur (inf)                each frame lost with probability 
 burst       t, n                               n consecutive frames lost from the first at >= t
 occlude     t, dur, frac, at (0.5)             a plate between camera and ball covers ``frac``
                                                of the ball's image (at ``at`` x the distance)
-jitter      std, honest (true), t (0),         exposure (and resolver latch) at t_k + N(0, std);
+jitter      std, honest (true), t (0),         exposure (and resolver latch) at t_k + N(0, std)
+                                               truncated to +-0.45 T;
             dur (inf)                          honest=false: exposure only, nominal stamp t_k
 latency     periods (1, positional), t         the first frame at >= t arrives ``periods`` late
 distractor  t, dur, sep (0.05 m), dz (0 m)     a second ball crosses the view, passing ``sep``
@@ -333,7 +334,9 @@ class FaultInjector:
         delay, stamp = 0.0, t
         for i, f in self.of("jitter"):
             if f.start <= t < f.end():
-                d = float(self.rng.normal(0.0, f["std"]))
+                # Truncated at 0.45 T: a real exposure never swaps two frames, and the
+                # stamps must stay increasing (std is at most T/4, so ~7 % of draws clip).
+                d = float(np.clip(self.rng.normal(0.0, f["std"]), -0.45 * T, 0.45 * T))
                 delay += d
                 if f["honest"]:
                     stamp += d

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.estimator import MODELS
 from controller.tracker import TrackerSettings
 from delta.camera import CAMERA_PERIOD
 from delta.errors import RobotenisError
@@ -82,8 +83,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    default=d.latency_periods, metavar="PERIODS",
                    help="capture-to-actuation latency in camera periods, 0-120 "
                         f"(default: {d.latency_periods})")
-    p.add_argument("--estimator", choices=("ca", "cv"), default=d.estimator_model,
-                   help=f"Kalman model: constant acceleration or velocity (default: {d.estimator_model})")
+    p.add_argument("--estimator", choices=MODELS, default=d.estimator_model,
+                   help="ball estimator: Kalman constant acceleration (ca) or velocity (cv), or the plain "
+                        f"finite difference of the last two measurements (fd) (default: {d.estimator_model})")
     p.add_argument("--method", choices=("exact", "paper", "naive"), default=d.vision_method,
                    help=f"vision method (default: {d.vision_method})")
     p.add_argument("--out", type=Path, default=Path("results/track"), metavar="DIR",

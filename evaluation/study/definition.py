@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.estimator import MODELS
+from controller.tracker import TrackerSettings
 from delta.asbuilt import AsBuilt
 from delta.errors import RobotenisError
 from delta.jsonio import read_json
@@ -272,15 +273,16 @@ def _validate(d: StudyDefinition) -> None:
 
 
 def _check_controller(c: ControllerEntry) -> None:
-    values = dict(c.overrides)
-    gain = values.get("gain", 30.0)
+    defaults = TrackerSettings()
+    values = {k: getattr(defaults, k) for k in CONTROLLER_KEYS} | dict(c.overrides)
+    gain = values["gain"]
     if isinstance(gain, bool) or not isinstance(gain, int | float) or not 0 < gain <= 1000:
         raise StudyDefinitionError(f"controller {c.label!r}: gain must lie in (0, 1000] 1/s, got {gain!r}")
-    lat = values.get("latency_periods", 2)
+    lat = values["latency_periods"]
     if not _is_int(lat) or not 0 <= lat <= 20:
         raise StudyDefinitionError(f"controller {c.label!r}: latency_periods must be an integer in "
                                    f"[0, 20], got {lat!r}")
-    if values.get("estimator_model", "ca") not in MODELS:
+    if values["estimator_model"] not in MODELS:
         raise StudyDefinitionError(f"controller {c.label!r}: estimator_model must be one of {list(MODELS)}")
-    if not isinstance(values.get("feedforward", True), bool):
+    if not isinstance(values["feedforward"], bool):
         raise StudyDefinitionError(f"controller {c.label!r}: feedforward must be true or false")

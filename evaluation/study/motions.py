@@ -20,13 +20,16 @@ What is randomised, for a built-in family (:data:`sim.trajectories.BUILTINS`):
 * **shape** (smooth-random only): its knots' seed.
 
 A CSV trajectory is used as it is (a user's recorded path is not ours to
-distort).
+distort); its content's SHA-256 goes into the spec, so a changed file is a
+changed study for ``--resume``.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -63,32 +66,49 @@ class Motion:
     centre_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     phase: float = 0.0
     shape_seed: int = 0
+    file_sha256: str | None = None  # a CSV family's content: a changed file is a different motion
 
     @classmethod
     def draw(cls, family: str, rng: np.random.Generator) -> Motion:
-        """A random motion of ``family`` (a CSV path is returned undrawn)."""
+        """A random motion of ``family`` (a CSV path is returned undrawn, with its content's hash)."""
         if family not in trajectories.BUILTINS:
-            return cls(family)
+            return cls.of_file(family)
         speed = float(rng.uniform(*SPEED_RANGE))
         scale = float(rng.uniform(*SCALE_RANGE))
         shift = tuple(float(v) for v in rng.uniform(-1.0, 1.0, 3) * np.asarray(CENTRE_SHIFT))
         return cls(family, speed, scale, shift, float(rng.uniform()), int(rng.integers(2**31)))
 
     @classmethod
+    def undrawn(cls, family: str) -> Motion:
+        """The family's default motion (a CSV file as it is)."""
+        return cls(family) if family in trajectories.BUILTINS else cls.of_file(family)
+
+    @classmethod
+    def of_file(cls, path: str) -> Motion:
+        """A CSV trajectory as it is, identified by its content."""
+        return cls(path, file_sha256=_sha256(path))
+
+    @classmethod
     def from_dict(cls, data: dict) -> Motion:
         return cls(data["family"], data.get("speed"), data.get("scale", 1.0),
                    tuple(data.get("centre_offset", (0.0, 0.0, 0.0))), data.get("phase", 0.0),
-                   data.get("shape_seed", 0))
+                   data.get("shape_seed", 0), data.get("file_sha256"))
 
     def as_dict(self) -> dict:
         out = asdict(self)
         out["centre_offset"] = list(self.centre_offset)
+        if self.file_sha256 is None:
+            del out["file_sha256"]  # built-in families: nothing to identify
         return out
 
     def build(self, duration: float) -> Trajectory:
         """The trajectory, long enough for a trial of ``duration`` s after the phase shift."""
         if self.family not in trajectories.BUILTINS:
-            return trajectories.from_csv(self.family)
+            traj = trajectories.from_csv(self.family)
+            if self.file_sha256 is not None and _sha256(self.family) != self.file_sha256:
+                raise TrajectoryError(f"trajectory file {self.family!r} changed since the study was defined; "
+                                      "run the study anew (another --out)")
+            return traj
         centre = tuple(c + d for c, d in zip(DEFAULT_CENTRE, self.centre_offset, strict=True))
         span = duration + 2 * max(_DEFAULT_PERIOD.values()) + _SMOOTH_PHASE_SPAN + 1.0
         if self.family == "smooth-random":
@@ -106,6 +126,13 @@ class Motion:
                                     **{_PERIOD_ARG[self.family]: period}, **size)
         cycle = period * (8 if self.family == "ping-pong" else 1)  # ping-pong sweeps over 8 bounces
         return _shifted(base, self.phase * cycle, duration)
+
+
+def _sha256(path: str) -> str:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise TrajectoryError(f"cannot read trajectory file {path!r}: {exc.strerror or exc}") from None
 
 
 def _size_kwargs(family: str, scale: float) -> dict:

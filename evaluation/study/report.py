@@ -38,10 +38,12 @@ matplotlib.use("Agg")  # files only; never open a window
 import matplotlib.pyplot as plt
 import numpy as np
 
+from controller.tracker import TrackerSettings
 from delta.camera import CAMERA_PERIOD
+from delta.errors import RobotenisError
 from delta.jsonio import write_json
 from evaluation.study import stats, theory
-from evaluation.study.definition import StudyDefinition
+from evaluation.study.definition import CONTROLLER_KEYS, StudyDefinition
 
 #: The paper's Table 2 improvement (%), 0.54344 -> 0.43732.
 PAPER_IMPROVEMENT = 19.5
@@ -49,7 +51,7 @@ TIP_VARIANTS = ("estimate", "measurement", "true")
 #: TIP with e in mm over v in m/s, per TIP with v in mm per sample.
 MM_PER_M_S = 1000.0 * CAMERA_PERIOD
 N_BOOT = 2000
-DEFAULT_SETTINGS = {"gain": 30.0, "latency_periods": 2, "estimator_model": "ca", "feedforward": True}
+DEFAULT_SETTINGS = {k: getattr(TrackerSettings(), k) for k in CONTROLLER_KEYS}
 
 
 #: Per-trial metrics that measure the run, not the trial: kept in trials.jsonl and run.json only,
@@ -120,13 +122,26 @@ def build_report(d: StudyDefinition, specs: list[dict], records: dict[int, dict]
     }
 
 
+class StudyReportError(RobotenisError):
+    """A group or comparison without a single scored trial (every one failed before scoring)."""
+
+
 def _sums(rows: list[dict], variant: str) -> np.ndarray:
     return np.array([r["metrics"]["sums"][variant] for r in rows], dtype=float)
 
 
+def _scored(row: dict) -> bool:
+    """A trial with scored samples in every TIP variant (a trial that failed early has none)."""
+    return all(row["metrics"]["sums"][v][1] > 0 for v in TIP_VARIANTS)
+
+
 def _tip_block(rows: list[dict], params_set: str) -> dict:
-    mine = [r for r in rows if r["params_set"] == params_set]
-    out = {}
+    every = [r for r in rows if r["params_set"] == params_set]
+    mine = [r for r in every if _scored(r)]
+    if not mine:
+        raise StudyReportError(f"no trial of parameter set {params_set!r} was scored (all {len(every)} "
+                               "failed before the settling time: see their 'failure' in trials.jsonl)")
+    out = {"failed_trials": len(every) - len(mine)}
     for v in TIP_VARIANTS:
         summary = stats.tip_summary(_sums(mine, v))
         summary["pooled_mm_per_m_s"] = summary["pooled"] * MM_PER_M_S
@@ -136,8 +151,13 @@ def _tip_block(rows: list[dict], params_set: str) -> dict:
 
 
 def _pairs(rows: list[dict], base: str, improved: str) -> tuple[list[dict], list[dict]]:
-    key = {(r["trajectory"], r["motion_index"]): r for r in rows if r["params_set"] == improved}
-    b = [r for r in rows if r["params_set"] == base and (r["trajectory"], r["motion_index"]) in key]
+    """The trials of ``base`` and ``improved`` on the same motion, both scored."""
+    key = {(r["trajectory"], r["motion_index"]): r
+           for r in rows if r["params_set"] == improved and _scored(r)}
+    b = [r for r in rows
+         if r["params_set"] == base and _scored(r) and (r["trajectory"], r["motion_index"]) in key]
+    if not b:
+        raise StudyReportError(f"no pair of scored trials for {base!r} -> {improved!r}")
     return b, [key[r["trajectory"], r["motion_index"]] for r in b]
 
 

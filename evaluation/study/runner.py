@@ -7,7 +7,8 @@ Phases, each checked or cached so that an interrupted study resumes cheaply:
    is refused, the same one needs ``resume``;
 2. **robots**: build every as-built parameter set;
 3. **motions**: draw each cell's ball motions (:mod:`evaluation.study.motions`),
-   redrawn until trackable by every robot of the study;
+   redrawn until trackable by every robot of the study; from here on ``DIR``
+   holds the study (``study_spec.json`` is written);
 4. **calibrate** each robot the paper's way when a ``calibrated`` set is asked
    for (:func:`evaluation.calibrate.calibrate`), cached in ``DIR/calibrations/``;
 5. **trials**: expand the grid into JSON specs, skip those already in
@@ -22,7 +23,6 @@ from __future__ import annotations
 import json
 import re
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -36,6 +36,7 @@ from delta.errors import RobotenisError
 from delta.jsonio import read_json, write_json
 from delta.params import DeltaParams
 from evaluation.calibrate import CalibrateConfig, calibrate
+from evaluation.outputs import ensure_output_dir
 from evaluation.study.definition import StudyDefinition
 from evaluation.study.engine import ENGINES, default_workers, run_specs
 from evaluation.study.motions import Motion
@@ -50,6 +51,8 @@ from sim.world import WorldConfig
 MAX_MOTION_DRAWS = 50
 SPEC_FILE = "study_spec.json"
 TRIALS_FILE = "trials.jsonl"
+#: What a study writes into its directory (besides its PNG figures).
+OWN_FILES = (SPEC_FILE, TRIALS_FILE, "calibrations", "study.json", "study.md", "run.json")
 
 
 class StudyError(RobotenisError):
@@ -80,11 +83,13 @@ class StudyConfig:
 def run_study(config: StudyConfig, *, progress: bool = True) -> dict:
     """Run (or resume) a study; returns the content of ``study.json`` (``run.json``: timings)."""
     d = config.definition
-    out = _prepare_out(Path(config.out), d, config.resume)
+    out, header = _check_out(Path(config.out), d, config.resume)
     log = _logger(progress)
     t0 = time.perf_counter()
     robots = {r.label: r.build(d.seed) for r in d.robots}
     motions = _motions(d, robots)  # an untrackable cell fails here, before minutes of calibration
+    if header is not None:  # the study can run: from now on DIR holds it (and --resume continues it)
+        write_json(out / SPEC_FILE, header)
     calibrated = _calibrations(d, robots, out, config.calibration_workers, log) if d.needs_calibration else {}
     specs = expand(d, robots, calibrated, motions)
     hashes = [spec_hash(s) for s in specs]
@@ -122,17 +127,13 @@ def _logger(progress: bool) -> Callable[[str], None]:
     return log
 
 
-def _prepare_out(out: Path, d: StudyDefinition, resume: bool) -> Path:
-    """Create and probe ``out``; refuse to mix this study with another one's results."""
-    if out.exists() and not out.is_dir():
-        raise StudyError(f"output directory {str(out)!r} is a file; choose another --out")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out, prefix=".probe-"):
-            pass
-    except OSError as exc:
-        raise StudyError(f"cannot write to output directory {str(out)!r}: {exc.strerror or exc}; "
-                         "choose another --out") from None
+def _check_out(out: Path, d: StudyDefinition, resume: bool) -> tuple[Path, dict | None]:
+    """Probe ``out``; refuse to mix this study with another one's results.
+
+    Returns ``(out, header)``: the header to write once the study is known to
+    be runnable, or ``None`` when ``out`` already holds this very study.
+    """
+    ensure_output_dir(out, outputs=(), force=True, command="study")  # a file, unwritable, under a file
     header = {"definition": d.as_dict()}
     spec_path = out / SPEC_FILE
     if spec_path.exists():
@@ -146,12 +147,14 @@ def _prepare_out(out: Path, d: StudyDefinition, resume: bool) -> Path:
                              != header["definition"][k])
             raise StudyError(f"--resume: {out} holds a study with a different spec (changed: "
                              f"{', '.join(changed) or 'format'}); choose another --out to run this one")
-    elif any(p.name != SPEC_FILE for p in out.iterdir() if not p.name.startswith(".")):
-        raise StudyError(f"output directory {str(out)!r} is not empty and holds no study; "
-                         "choose an empty or new --out")
-    else:
-        write_json(spec_path, header)
-    return out
+        return out, None
+    foreign = sorted(p.name for p in out.iterdir() if out.is_dir() and not p.name.startswith(".")
+                     and p.name not in OWN_FILES and p.suffix != ".png") if out.exists() else []
+    if foreign:
+        raise StudyError(f"output directory {str(out)!r} holds files that are not a study's "
+                         f"({', '.join(foreign[:3])}); choose an empty or new --out")
+    out.mkdir(parents=True, exist_ok=True)
+    return out, header
 
 
 def _calibrations(d: StudyDefinition, robots: dict[str, DeltaParams], out: Path, workers: int,
@@ -194,7 +197,7 @@ def _motions(d: StudyDefinition, robots: dict[str, DeltaParams]) -> dict[tuple[i
             motion_seq, noise_seq = ss.spawn(2)
             rng = np.random.default_rng(motion_seq)
             for attempt in range(MAX_MOTION_DRAWS):
-                motion = Motion.draw(family, rng) if d.randomise else Motion(family)
+                motion = Motion.draw(family, rng) if d.randomise else Motion.undrawn(family)
                 traj = motion.build(d.duration)
                 try:
                     for robot in robots.values():

@@ -219,7 +219,7 @@ def test_bad_study_input_is_one_line_and_exit_2(tmp_path, capsys, argv, match):
     assert code == 2
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert match in err
-    assert not out.exists() or not any(p for p in out.iterdir() if p.name != "study_spec.json")
+    assert not out.exists() or not any(out.iterdir())  # a study that cannot run leaves nothing
 
 
 def test_resume_mismatch_on_the_command_line_is_one_line(tiny_run, tmp_path, capsys):
