@@ -312,7 +312,7 @@ def _plot_factor(study: dict, factor: str, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(7, 4))
     n_comp = len(study["groups"][0]["comparisons"])
     for k in range(n_comp):
-        xs, ys, lo, hi, labels = [], [], [], [], []
+        xs, ys, lo, hi, labels, theory = [], [], [], [], [], []
         groups = [g for g in study["groups"] if factor in ("error_scale", "robot")
                   or all(g["settings"][o] == DEFAULT_SETTINGS[o] for o in DEFAULT_SETTINGS if o != factor)]
         for j, g in enumerate(groups):
@@ -324,8 +324,11 @@ def _plot_factor(study: dict, factor: str, out: Path) -> Path:
             ys.append(e["mean"])
             lo.append(e["mean"] - e["ci95"][0])
             hi.append(e["ci95"][1] - e["mean"])
+            theory.append(c["theory"]["predicted_improvement_pct"])
         c0 = groups[0]["comparisons"][k]
-        ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o-", capsize=4, label=f"{c0['base']} -> {c0['improved']}")
+        line = ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o-", capsize=4,
+                           label=f"{c0['base']} -> {c0['improved']}")
+        ax.plot(xs, theory, ls=":", marker="x", color=line[0].get_color(), label="  first-order theory")
         if any(not _numeric(_factor_value(g, factor)) for g in groups):
             ax.set_xticks(xs, labels)
     ax.axhline(PAPER_IMPROVEMENT, color="grey", ls="--", lw=1, label="paper: 19.5 %")
