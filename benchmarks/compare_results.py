@@ -1,4 +1,4 @@
-"""Compare two result directories: every value of the first's JSON files, timings aside, unchanged in the second.
+"""Compare two result directories: every value of the first's JSON files (timings aside) unchanged.
 
 Usage: ``python benchmarks/compare_results.py BASE_DIR NEW_DIR`` (e.g. two ``robotenis reproduce --quick``
 outputs of two commits on the same seed). Keys only the new run has are listed, not counted as changes;
@@ -24,13 +24,17 @@ def changed(old: object, new: object, path: str, added: list[str]) -> list[str]:
         for key, value in old.items():
             if key in TIMING_KEYS:
                 continue
-            out += [f"{path}/{key} missing"] if key not in new else changed(value, new[key], f"{path}/{key}", added)
+            if key not in new:
+                out.append(f"{path}/{key} missing")
+            else:
+                out += changed(value, new[key], f"{path}/{key}", added)
         added += [f"{path}/{key}" for key in new if key not in old]
         return out
     if isinstance(old, list):
         if not isinstance(new, list) or len(old) != len(new):
             return [path]
-        return [p for i, (a, b) in enumerate(zip(old, new, strict=True)) for p in changed(a, b, f"{path}[{i}]", added)]
+        return [p for i, (a, b) in enumerate(zip(old, new, strict=True))
+                for p in changed(a, b, f"{path}[{i}]", added)]
     return [] if old == new else [path]
 
 
@@ -43,7 +47,8 @@ def main(argv: list[str]) -> int:
         if not other.exists():
             diffs.append(f"{f.relative_to(base)} missing")
             continue
-        diffs += changed(json.loads(f.read_text()), json.loads(other.read_text()), str(f.relative_to(base)), added)
+        diffs += changed(json.loads(f.read_text()), json.loads(other.read_text()), str(f.relative_to(base)),
+                         added)
     print("changed:", diffs or "none")
     print("added keys:", len(added))
     return 1 if diffs else 0
