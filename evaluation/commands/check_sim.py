@@ -14,7 +14,7 @@ from evaluation.commands.common import (
     add_robot_option,
     add_seed_option,
     int_in_range,
-    load_params,
+    load_as_built,
     write_json,
 )
 from sim.check import THRESHOLDS, run_all
@@ -61,7 +61,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    params = load_params(args.robot)
+    params = load_as_built(args.robot).params  # the mechanism's check: its kinematic part
     out = None if args.out is None else OutputDir(args.out, OUTPUTS, args.force, "check-sim")  # check first
     result = run_all(params, np.random.default_rng(args.seed), n_poses=args.poses,
                      ball=not args.no_ball)
