@@ -5,7 +5,7 @@ protocol simulated), ``error-scale`` (improvement vs the size of the
 kinematic errors), ``controller`` (vs gain, latency, estimator, feedforward),
 ``split`` (an ablation: estimate and motion through different parameter
 sets), ``robots`` (Monte-Carlo over as-built robots). A JSON file with the
-schema of :mod:`evaluation.study.definition` defines a study of one's own.
+schema the README gives (section "Studies") defines a study of one's own.
 Writes ``DIR/study.json``, ``DIR/study.md``, PNG figures, and
 ``DIR/trials.jsonl`` (one line per finished trial; ``--resume`` continues an
 interrupted study from it).
@@ -33,7 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("study", metavar="NAME|FILE.json",
                    help=f"a built-in study ({', '.join(BUILTIN_STUDIES)}) or a study file")
     p.add_argument("--quick", action="store_true", help="the built-in study's smoke size (minutes)")
-    p.add_argument("--trials", type=int_in_range(1, MAX_TRIALS), default=None,
+    p.add_argument("--trials", type=int_in_range(1, MAX_TRIALS), default=None, metavar="N",
                    help="ball motions per cell (default: the study's)")
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
                    help=f"simulated seconds per trial, at most {MAX_DURATION:g} (default: the study's)")
@@ -43,7 +43,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="the as-built robot the built-in study scales or uses (default: table1)")
     p.add_argument("--seed", type=int_in_range(0, 2**63 - 1), default=None,
                    help="seeds the motions, the noise and the calibrations (default: 0, or the file's)")
-    p.add_argument("--workers", type=int_in_range(0, 256), default=0,
+    p.add_argument("--workers", type=int_in_range(0, 256), default=0, metavar="N",
                    help="parallel trials (default: 0 = one per core)")
     p.add_argument("--engine", choices=ENGINES, default="local",
                    help="local process pool (default) or Ray (pip install 'robotenis[ray]')")
