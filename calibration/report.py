@@ -19,6 +19,7 @@ import numpy as np
 from calibration import model
 from calibration.data import CalibrationData
 from calibration.solver import CalibrationResult
+from calibration.uncertainty import Propagation
 from delta.kinematics import fk
 from delta.params import DeltaParams
 from delta.table import table1_text
@@ -64,11 +65,17 @@ def build_report(
     timings: dict | None = None,
     settings: dict | None = None,
     truth_mount_rotation: np.ndarray | None = None,
+    uncertainty: Propagation | None = None,
 ) -> dict:
     """The report as a JSON-ready dict (mm and degrees in the ``parameters`` table).
 
     ``truth_mount_rotation`` (rad, shape (3,)) scores an identified mount
     rotation (:attr:`CalibrationResult.mount_rotation`); default zero, the design mount.
+    ``uncertainty`` (:func:`calibration.uncertainty.propagate`) adds to each
+    parameter row ``std_error_fit`` (= ``std_error``), ``std_error_camera``,
+    ``std_error_radius``, ``std_error_total`` (and ``error_over_std_total``
+    with a truth), and an ``uncertainty`` section; without it the report is
+    exactly as before.
     """
     truth_U = None
     mount = result.mount_rotation is not None
@@ -89,6 +96,14 @@ def build_report(
                        error_over_std=err / row["std_error"] if row["std_error"] > 0 else None,
                        error_over_std_residual=(err / row["std_error_residual"]
                                                 if row["std_error_residual"] > 0 else None))
+        if uncertainty is not None:
+            row.update(std_error_fit=uncertainty.std_fit[j] * s,
+                       std_error_camera=uncertainty.std_camera[j] * s,
+                       std_error_radius=uncertainty.std_radius[j] * s,
+                       std_error_total=uncertainty.std_total[j] * s)
+            if truth_U is not None:
+                row["error_over_std_total"] = (row["error"] / row["std_error_total"]
+                                               if row["std_error_total"] > 0 else None)
         rows.append({k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in row.items()})
     report = {
         "solver": result.solver,
@@ -130,11 +145,38 @@ def build_report(
         report["truth_P0_m"] = truth_U[result.P0_slice].tolist()
     if mount:
         report["mount_rotation"] = _mount_section(result, truth_U)
+    if uncertainty is not None:
+        report["uncertainty"] = _uncertainty_section(result, uncertainty, rows)
     for key, value in (("heldout", heldout), ("observability", observability), ("timings", timings),
                        ("settings", settings)):
         if value is not None:
             report[key] = value
     return report
+
+
+def _uncertainty_section(result: CalibrationResult, u: Propagation, rows: list[dict]) -> dict:
+    """The inputs propagated, each one's +1-sigma effect per parameter, and the score vs truth."""
+    scale = np.array([_unit(n)[1] for n in result.names])
+    inp = u.inputs
+    out = {
+        "method": "linearised: central differences (+-1 sigma) of the whole re-measure -> increments "
+                  "-> solve chain; Sigma_total = Sigma_fit + sum_k J_k sigma_k^2 J_k^T",
+        "camera_std": dict(inp.camera_std), "camera_std_source": inp.source,
+        "camera": inp.camera.as_dict(), "ball_radius_m": inp.radius, "ball_radius_std_m": inp.radius_std,
+        "shift_per_sigma": {name: dict(zip(result.names, (shift * scale).tolist(), strict=True))
+                            for name, shift in u.shifts.items()},
+        "units": "shift_per_sigma in mm (deg for angles) per +1 sigma of the input",
+        "note": "camera covariance taken diagonal (calibrateCameraExtended reports standard deviations "
+                "only; fx, fy are in practice positively correlated, which the diagonal form can "
+                "understate by up to ~sqrt(2) in the depth scale). Not included: the vision's own "
+                "systematic errors and the mount rotation when it is not identified.",
+    }
+    scores = [r["error_over_std_total"] for r in rows if r.get("error_over_std_total") is not None]
+    if scores:
+        out["max_abs_error_over_std_total"] = float(max(abs(v) for v in scores))
+        fit = [r["error_over_std"] for r in rows if r.get("error_over_std") is not None]
+        out["max_abs_error_over_std_fit"] = float(max(abs(v) for v in fit)) if fit else None
+    return out
 
 
 def _mount_section(result: CalibrationResult, truth_U: np.ndarray | None) -> dict:
@@ -237,6 +279,8 @@ def report_markdown(report: dict, nominal: DeltaParams, calibrated: DeltaParams,
                 line += f" {m['truth_deg'][j]:.4f} | {m['error_deg'][j]:.4f} |"
             lines.append(line)
         lines.append("")
+    if "uncertainty" in report:
+        lines += _uncertainty_markdown(report, truth is not None)
     if "heldout" in report:
         lines += ["## Held-out position accuracy (FK vs the as-built robot)", ""]
         for group, h in report["heldout"].items():
@@ -261,6 +305,36 @@ def report_markdown(report: dict, nominal: DeltaParams, calibrated: DeltaParams,
               for it in report["iterations"]]
     lines += ["", report["std_error_note"], ""]
     return "\n".join(lines)
+
+
+def _uncertainty_markdown(report: dict, scored: bool) -> list[str]:
+    u = report["uncertainty"]
+    cam = ", ".join(f"{k} {v:.3g}" for k, v in u["camera_std"].items()) or "none"
+    lines = ["## Uncertainty budget (fit + camera calibration + ball radius)", "",
+             f"Inputs (1 sigma): camera {cam} (px; k, p dimensionless"
+             + (f"; from {u['camera_std_source']}" if u["camera_std_source"] else "") + f"); ball radius "
+             f"{u['ball_radius_std_m'] * 1e3:.4g} mm of {u['ball_radius_m'] * 1e3:.4g} mm. "
+             f"{u['method']}.", "",
+             "| parameter | std err (fit) | camera | radius | total |"
+             + (" error | error / fit | error / total |" if scored else ""),
+             "|---|---:|---:|---:|---:|" + ("---:|---:|---:|" if scored else "")]
+    for r in report["parameters"]:
+        line = (f"| {r['name']} [{r['unit']}] | {_fmt(r['std_error_fit'], 5)} | "
+                f"{_fmt(r['std_error_camera'], 5)} | {_fmt(r['std_error_radius'], 5)} | "
+                f"{_fmt(r['std_error_total'], 5)} |")
+        if scored:
+            line += (f" {_fmt(r['error'], 5)} | {_fmt(r['error_over_std'], 2)} | "
+                     f"{_fmt(r.get('error_over_std_total'), 2)} |")
+        lines.append(line)
+    if "max_abs_error_over_std_total" in u:
+        fit = u.get("max_abs_error_over_std_fit")
+        lines += ["", f"max |error| / total std err = {u['max_abs_error_over_std_total']:.2f}"
+                  + (f" (fit only: {fit:.2f})" if fit is not None else "")]
+    largest = {name: max(abs(v) for v in shifts.values()) for name, shifts in u["shift_per_sigma"].items()}
+    if largest:
+        lines += ["", "Largest parameter shift per +1 sigma of each input (mm or deg): "
+                  + ", ".join(f"{k} {v:.4g}" for k, v in largest.items())]
+    return lines + ["", u["note"], ""]
 
 
 def write_outputs(out_dir: str | Path, result: CalibrationResult, report: dict, markdown: str,

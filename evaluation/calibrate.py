@@ -28,6 +28,7 @@ from calibration.observability import analyse, observability_text
 from calibration.poses import DEFAULT_BALL, select_poses
 from calibration.report import build_report, heldout_errors, report_markdown, write_outputs
 from calibration.solver import SOLVERS, WEIGHTS, CalibrationResult, solve
+from calibration.uncertainty import DEFAULT_RADIUS_STD, InputUncertainty, propagate
 from delta.asbuilt import AsBuilt, robot_from
 from delta.camera import BALL_RADIUS, Camera, CameraMount
 from delta.errors import InvalidParamsError, RobotenisError
@@ -94,6 +95,17 @@ class CalibrateConfig:
     identify : tuple of str
         Unknowns fitted besides the paper's (see :data:`IDENTIFY`):
         ``"mount-rotation"`` fits the camera's three mount angles too.
+    camera_std : mapping or None
+        1-sigma standard deviations of the camera model's parameters
+        (:data:`calibration.uncertainty.CAMERA_PARAMS`, px or dimensionless;
+        e.g. from calibrate-camera's ``camera_report.json``). With it, or with
+        ``radius_std``, the report adds the uncertainty budget
+        (:mod:`calibration.uncertainty`); None and None: no budget (the default).
+    radius_std : float or None
+        1-sigma tolerance of ``ball_radius`` (m); None with ``camera_std`` given:
+        :data:`calibration.uncertainty.DEFAULT_RADIUS_STD`.
+    camera_std_source : str
+        Where ``camera_std`` came from (recorded in the report).
     """
 
     robot: AsBuilt | DeltaParams | None = field(default_factory=DeltaParams.table1)
@@ -113,6 +125,14 @@ class CalibrateConfig:
     workers: int = 2
     exact_sim: bool = False
     identify: tuple[str, ...] = ()
+    camera_std: dict | None = None
+    radius_std: float | None = None
+    camera_std_source: str = ""
+
+    @property
+    def propagates(self) -> bool:
+        """Whether the camera's and the radius's uncertainty are propagated (see ``camera_std``)."""
+        return self.camera_std is not None or self.radius_std is not None
 
     def __post_init__(self) -> None:
         bad = [x for x in self.identify if x not in IDENTIFY]
@@ -135,6 +155,11 @@ class CalibrateConfig:
             raise CalibrateConfigError(f"camera must be a Camera or None, got {self.camera!r}")
         if not (isinstance(self.ball_radius, float | int) and 1e-3 <= self.ball_radius <= 0.2):
             raise CalibrateConfigError(f"ball_radius must lie in [0.001, 0.2] m, got {self.ball_radius!r}")
+        if self.radius_std is not None and not (isinstance(self.radius_std, float | int)
+                                                and math.isfinite(self.radius_std)
+                                                and 0 <= self.radius_std <= 0.05 * self.ball_radius):
+            raise CalibrateConfigError(f"ball-radius std must be a finite number in [0, 5 % of the radius] "
+                                       f"(m), got {self.radius_std!r}")
         lo, hi = self.distance_range
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
             raise CalibrateConfigError(f"distance range must satisfy 0 <= LO < HI (m), got {lo} {hi}")
@@ -240,9 +265,22 @@ def calibrate(config: CalibrateConfig, *, data: CalibrationData | None = None,
         if notes:
             notes("the data carry no measured spread; using --weights none")
         weights = "none"
-    res = solve(data, config.nominal, solver=config.solver, weights=weights,
-                mount_rotation="mount-rotation" in config.identify)
+    def resolve(d: CalibrationData) -> CalibrationResult:
+        return solve(d, config.nominal, solver=config.solver, weights=weights,
+                     mount_rotation="mount-rotation" in config.identify)
+
+    res = resolve(data)
     timings["solve_s"] = res.solve_time
+    budget = None
+    if config.propagates:
+        t0 = time.perf_counter()
+        inputs = InputUncertainty(
+            camera=_software_camera(config, as_built), radius=config.ball_radius,
+            camera_std=config.camera_std or {},
+            radius_std=DEFAULT_RADIUS_STD if config.radius_std is None else config.radius_std,
+            source=config.camera_std_source)
+        budget = propagate(data, res, inputs, lambda d: resolve(d).U)
+        timings["uncertainty_s"] = time.perf_counter() - t0
     obs = analyse(data, res.params, res.P0, mount_rotation=res.mount_rotation)
     # The held-out poses are chosen with the datasheet camera whatever the software uses,
     # so that runs with different cameras are scored on the same poses.
@@ -263,7 +301,8 @@ def calibrate(config: CalibrateConfig, *, data: CalibrationData | None = None,
     report = build_report(res, data, config.nominal, truth=truth, heldout=heldout,
                           observability=obs.as_dict(), timings=timings, settings=settings,
                           truth_mount_rotation=(as_built.mount_rotation  # scoring only
-                                                if as_built is not None else None))
+                                                if as_built is not None else None),
+                          uncertainty=budget)
     if vision_error is not None:
         report["vision_error_vs_truth"] = vision_error
     md = report_markdown(report, config.nominal, res.params, truth, observability_text(obs))

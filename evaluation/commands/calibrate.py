@@ -24,6 +24,12 @@ from tqdm import tqdm
 from calibration.data import CalibrationData
 from calibration.poses import DEFAULT_BALL
 from calibration.solver import SOLVERS, WEIGHTS
+from calibration.uncertainty import (
+    CAMERA_PARAMS,
+    DEFAULT_RADIUS_STD,
+    camera_estimate_from_report,
+    camera_std_from_report,
+)
 from evaluation.calibrate import (
     IDENTIFY,
     MAX_HELDOUT,
@@ -41,6 +47,7 @@ from evaluation.commands.common import (
     add_camera_options,
     add_force_option,
     finite_float,
+    float_in_range,
     int_in_range,
     load_as_built,
     load_params,
@@ -107,6 +114,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="also fit, with the kinematic parameters and from the same data: "
                         "mount-rotation (the camera's three small rotation angles on its mount, "
                         f"written to {MOUNT_FILE}; reported vs the truth in the report)")
+    p.add_argument("--camera-report", type=Path, default=None, metavar="FILE",
+                   help="propagate the camera calibration's uncertainty: calibrate-camera's "
+                        "camera_report.json (its per-parameter standard deviations of fx, fy, cx, cy, "
+                        "k1, k2, p1, p2); the report then gives fit, camera, radius and total "
+                        "standard errors per parameter")
+    p.add_argument("--ball-radius-std", type=float_in_range(0.0, 1e-3, "m"), default=None, metavar="S",
+                   help="1-sigma tolerance of --ball-radius (m), propagated like the camera's "
+                        f"(default with --camera-report: {DEFAULT_RADIUS_STD:g} m, a micrometer reading)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_force_option(p)
     p.set_defaults(func=run)
@@ -145,13 +160,25 @@ def config_from_args(args: argparse.Namespace) -> CalibrateConfig:
     lo, hi = args.distance_range
     if not 0 <= lo < hi:
         raise CalibrateConfigError(f"--distance-range must satisfy 0 <= LO < HI (cm), got {lo} {hi}")
+    camera_std = None
+    if args.camera_report is not None:
+        camera_std = camera_std_from_report(args.camera_report)
+        in_use = camera if camera is not None else robot.camera
+        estimate = camera_estimate_from_report(args.camera_report)
+        used = {k: getattr(in_use, k) for k in CAMERA_PARAMS}
+        if any(abs(estimate.get(k, v) - v) > 1e-9 * max(1.0, abs(v)) for k, v in used.items()):
+            print(f"robotenis calibrate: note: {args.camera_report} describes another camera than the one in "
+                  f"use (--camera {args.camera}); its standard deviations are applied to the one in use",
+                  file=sys.stderr)
     return CalibrateConfig(robot=robot, camera=camera, ball_radius=onboard_radius(args.ball_radius, robot),
                            nominal=load_params(args.nominal), poses=args.poses,
                            images=args.images, seed=args.seed, solver=args.solver, weights=args.weights,
                            method=args.method, vision=args.vision, ball=tuple(ball.tolist()),
                            distance_range=(lo * 1e-2, hi * 1e-2), heldout=args.heldout,
                            workers=args.workers, exact_sim=args.exact_sim,
-                           identify=tuple(dict.fromkeys(args.identify)))
+                           identify=tuple(dict.fromkeys(args.identify)), camera_std=camera_std,
+                           radius_std=args.ball_radius_std,
+                           camera_std_source=str(args.camera_report) if args.camera_report else "")
 
 
 def _summary(report: dict, paths: dict) -> None:
@@ -172,6 +199,14 @@ def _summary(report: dict, paths: dict) -> None:
     for group, h in report.get("heldout", {}).items():
         print(f"held-out {group}: nominal RMS {h['nominal']['rms_mm']:.3f} mm, "
               f"calibrated RMS {h['calibrated']['rms_mm']:.4f} mm")
+    if "uncertainty" in report:
+        u = report["uncertainty"]
+        line = "std errors incl. camera and radius: " + ", ".join(
+            f"{r['name']} {r['std_error_total']:.4f}" for r in report["parameters"][:9])
+        print(line + " ...")
+        if "max_abs_error_over_std_total" in u:
+            print(f"max |error| / std error: {u['max_abs_error_over_std_total']:.2f} with camera and radius, "
+                  f"{u['max_abs_error_over_std_fit']:.2f} fit only")
     t = report.get("timings", {})
     print("timings: " + ", ".join(f"{k} {v:.3f}" for k, v in t.items()))
     for name, path in paths.items():
