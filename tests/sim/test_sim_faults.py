@@ -122,4 +122,8 @@ def test_faultless_world_is_unchanged():
     with _world(None) as a, _world("light:step=0@t=100") as b:
         for _ in range(3):
             fa, fb = a.robot.next_frame(), b.robot.next_frame()
-            assert fa.t == fb.t and np.array_equal(fa.image, fb.image) and np.array_equal(fa.q, fb.q)
+            # The injector's frame path computes the stamp its own way (k T): equal to an ulp. The image
+            # and the reading come from the same render and resolver calls on the same inputs and
+            # generators, so they are compared exactly.
+            assert fa.t == pytest.approx(fb.t, rel=4 * np.finfo(float).eps)
+            assert np.array_equal(fa.image, fb.image) and np.array_equal(fa.q, fb.q)
