@@ -126,17 +126,25 @@ def _int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
 
 
-def int_in_range(lo: int, hi: int, why: str = "") -> Callable[[str], int]:
-    """argparse type factory: an integer in ``[lo, hi]`` (``why`` explains the bounds)."""
+def _in_range(convert: Callable[[str], float], lo: float, hi: float, why: str, bound: str,
+              shown: Callable[[str, float], str]) -> Callable[[str], float]:
+    """argparse type: ``convert(text)`` within ``[lo, hi]`` (bounds shown with format ``bound``,
+    the refused value by ``shown(text, value)``)."""
 
-    def parse(text: str) -> int:
-        value = _int(text)
+    def parse(text: str):
+        value = convert(text)
         if not lo <= value <= hi:
             reason = f" ({why})" if why else ""
-            raise argparse.ArgumentTypeError(f"must be in [{lo}, {hi}]{reason}, got {value}")
+            raise argparse.ArgumentTypeError(
+                f"must be in [{lo:{bound}}, {hi:{bound}}]{reason}, got {shown(text, value)}")
         return value
 
     return parse
+
+
+def int_in_range(lo: int, hi: int, why: str = "") -> Callable[[str], int]:
+    """argparse type factory: an integer in ``[lo, hi]`` (``why`` explains the bounds)."""
+    return _in_range(_int, lo, hi, why, "d", lambda text, value: str(value))
 
 
 def int_at_least(minimum: int, why: str = "", maximum: int = 10**9) -> Callable[[str], int]:
@@ -152,15 +160,7 @@ seed_int = int_in_range(0, MAX_SEED, "seeds are non-negative integers")
 
 def float_in_range(lo: float, hi: float, why: str = "") -> Callable[[str], float]:
     """argparse type factory: a finite float in ``[lo, hi]``."""
-
-    def parse(text: str) -> float:
-        value = finite_float(text)
-        if not lo <= value <= hi:
-            reason = f" ({why})" if why else ""
-            raise argparse.ArgumentTypeError(f"must be in [{lo:g}, {hi:g}]{reason}, got {text!r}")
-        return value
-
-    return parse
+    return _in_range(finite_float, lo, hi, why, "g", lambda text, value: repr(text))
 
 
 def positive_float(text: str) -> float:
