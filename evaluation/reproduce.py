@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from calibration.uncertainty import CAMERA_PARAMS
 from controller.tracker import TrackerSettings
 from delta.asbuilt import AsBuilt, robot_from
 from delta.camera import BALL_RADIUS, Camera
@@ -56,6 +57,7 @@ from evaluation.recording import check_viewer_options, log_trials, open_recordin
 from evaluation.study.stats import paired_improvement
 from evaluation.table2 import LABELS, TipCell, table2_json, table2_markdown
 from evaluation.tip import tip_sums
+from sim.micrometer import MICROMETER_STD, measure_radius
 from sim.trajectories import check_trackable
 from sim.world import WorldConfig
 
@@ -71,6 +73,13 @@ STANDARD_TRAJECTORIES = ("line", "circle", "figure-eight", "smooth-random")
 #: ``ReproduceConfig.camera`` choices besides a :class:`Camera`: the datasheet, the
 #: simulator's true camera (an oracle, for diagnosis only), or a chessboard calibration first.
 CAMERA_MODES = ("datasheet", "as-built", "calibrate")
+
+#: The as-built robot of the default run: Table 1's kinematics with a realistic camera, ball
+#: and mount rotation (see :mod:`delta.asbuilt`).
+DEFAULT_ROBOT = "table1-real"
+
+#: :meth:`ReproduceConfig.idealised`: the earlier versions' reproduction (no measurement chain).
+IDEALISED = {"robot_label": "table1", "camera": "datasheet", "ball_radius": None, "identify": ()}
 
 #: Longest tracking trial (s): an hour of 120 Hz frames is ~1.5 GB of time series.
 MAX_DURATION = 3600.0
@@ -89,20 +98,27 @@ class ReproduceConfig:
     the calibration and, offset per trajectory, the trials. ``workers``:
     processes (0: one per core).
 
-    The measurement chain (issue 14): ``robot`` may be an :class:`AsBuilt`
-    (true camera, ball radius, mount rotation); ``camera`` is what the
-    onboard software measures with — ``"datasheet"``, a :class:`Camera` (a
-    camera file), ``"calibrate"`` (a chessboard calibration on the simulator
-    first, ``camera_views`` views per board placement) or ``"as-built"`` (the
-    truth: an oracle); ``ball_radius`` the measured radius (m; None: the
-    datasheet's); ``identify`` what the kinematic calibration fits besides the
-    paper's unknowns (``("mount-rotation",)``: the identified mount is given to
-    the calibrated controller). The defaults keep the datasheet camera and the
-    design mount, the numbers of the paper's reproduction.
+    The measurement chain (the default): ``robot`` is an :class:`AsBuilt`
+    (its true camera, ball radius and mount rotation differ from the
+    datasheet's); ``camera`` is what the onboard software measures with —
+    ``"calibrate"`` (a chessboard calibration on the simulator first,
+    ``camera_views`` views per board placement; the default), ``"datasheet"``,
+    a :class:`Camera` (a camera file, its standard deviations ``camera_std``
+    from its ``camera_report.json`` if known) or ``"as-built"`` (the truth: an oracle);
+    ``ball_radius`` the radius the software uses (m), ``"measure"`` (a
+    simulated micrometer reading of the true ball, 1-sigma ``radius_std``; the
+    default) or None (the datasheet's); ``identify`` what the kinematic
+    calibration fits besides the paper's unknowns (``("mount-rotation",)``, the
+    default: the identified mount is given to the calibrated controller). With
+    a calibrated camera, its standard deviations and ``radius_std`` are
+    propagated into the kinematic calibration's standard errors.
+    :meth:`idealised` is the reproduction of earlier versions: the Table 1
+    robot with exactly the datasheet camera, radius and mount, which the
+    software also assumes (no chain).
     """
 
-    robot: DeltaParams | AsBuilt = field(default_factory=DeltaParams.table1, compare=False)
-    robot_label: str = "table1"
+    robot: DeltaParams | AsBuilt = field(default_factory=lambda: AsBuilt.load(DEFAULT_ROBOT), compare=False)
+    robot_label: str = DEFAULT_ROBOT
     trajectories: tuple[str, ...] = STANDARD_TRAJECTORIES
     poses: int = 300
     images: int = 500
@@ -112,9 +128,11 @@ class ReproduceConfig:
     seed: int = 0
     workers: int = 0  # 0: one per core
     showcase: str | None = None  # trajectory whose world goes into the recording (default: first)
-    camera: str | Camera = "datasheet"
-    ball_radius: float | None = None
-    identify: tuple[str, ...] = ()
+    camera: str | Camera = "calibrate"
+    ball_radius: float | str | None = "measure"
+    radius_std: float = MICROMETER_STD
+    camera_std: dict | None = None
+    identify: tuple[str, ...] = ("mount-rotation",)
     camera_views: int = 8
 
     @classmethod
@@ -122,6 +140,12 @@ class ReproduceConfig:
         """A preset that runs in well under a minute: fewer poses, images, seconds."""
         base = cls(poses=60, images=30, duration=6.0, trajectories=("line", "circle", "figure-eight"))
         return replace(base, **overrides)
+
+    @classmethod
+    def idealised(cls, **overrides) -> ReproduceConfig:
+        """The reproduction without the measurement chain: the Table 1 robot built with exactly
+        the datasheet camera, radius and design mount, which the software assumes too."""
+        return cls(**{"robot": DeltaParams.table1(), **IDEALISED, **overrides})
 
     def __post_init__(self) -> None:
         if not 10 <= self.poses <= MAX_POSES:
@@ -146,9 +170,15 @@ class ReproduceConfig:
         if not isinstance(self.camera, Camera) and self.camera not in CAMERA_MODES:
             raise ReproduceError(f"camera must be a Camera or one of {list(CAMERA_MODES)}, got "
                                  f"{self.camera!r}")
-        if self.ball_radius is not None and not (isinstance(self.ball_radius, int | float)
-                                                 and 1e-3 <= self.ball_radius <= 0.2):
-            raise ReproduceError(f"ball radius must lie in [0.001, 0.2] m, got {self.ball_radius!r}")
+        if self.ball_radius not in (None, "measure") and not (
+                isinstance(self.ball_radius, int | float) and 1e-3 <= self.ball_radius <= 0.2):
+            raise ReproduceError(f"ball radius must lie in [0.001, 0.2] m (or be 'measure'), got "
+                                 f"{self.ball_radius!r}")
+        if self.camera_std is not None and not isinstance(self.camera, Camera):
+            raise ReproduceError("camera standard deviations (a camera report) go with a camera file only; "
+                                 f"camera is {self.camera!r}")
+        if not (isinstance(self.radius_std, int | float) and 0 <= self.radius_std <= 1e-3):
+            raise ReproduceError(f"ball-radius std must lie in [0, 0.001] m, got {self.radius_std!r}")
         if any(x not in IDENTIFY for x in self.identify):
             raise ReproduceError(f"identify must be among {list(IDENTIFY)}, got {list(self.identify)}")
         if not (isinstance(self.camera_views, int) and 1 <= self.camera_views <= 40):
@@ -160,20 +190,22 @@ class ReproduceConfig:
 
     def settings_dict(self) -> dict:
         """The settings as recorded in ``table2.json`` (the robot by its label)."""
-        chain = ("camera", "ball_radius", "identify", "camera_views")
+        chain = ("camera", "ball_radius", "radius_std", "camera_std", "identify", "camera_views")
         out = {f.name: getattr(self, f.name) for f in fields(self)
                if f.name not in ("robot", "robot_label", *chain)}
         out["trajectories"] = list(self.trajectories)
         out["robot"] = self.robot_label
         if self.measurement_chain:
             out.update(camera=self.camera.as_dict() if isinstance(self.camera, Camera) else self.camera,
-                       ball_radius=self.ball_radius, identify=list(self.identify),
+                       ball_radius=self.ball_radius, radius_std=self.radius_std,
+                       camera_std=self.camera_std,
+                       identify=list(self.identify),
                        camera_views=self.camera_views)
         return out
 
     @property
     def measurement_chain(self) -> bool:
-        """True when anything of issue 14's chain departs from the datasheet defaults."""
+        """True when anything of the measurement chain departs from the idealised reproduction."""
         return (isinstance(self.robot, AsBuilt) or self.camera != "datasheet"
                 or self.ball_radius is not None or bool(self.identify))
 
@@ -302,7 +334,7 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
     as_built = robot_from(config.robot)
     as_built = replace(as_built, params=scale_errors(nominal, as_built.params, config.error_scale))
     robot = as_built.params
-    radius = BALL_RADIUS if config.ball_radius is None else float(config.ball_radius)
+    radius = _onboard_radius(config, as_built)
     offset = WorldConfig().true_mount.offset
     for k, name in enumerate(config.trajectories):
         check_trackable(robot, resolve_trajectory(name, seed=config.seed + k), offset,
@@ -314,11 +346,16 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
             as_built.to_json(stage / "as_built.json")
         else:
             robot.to_json(stage / "as_built.json")
-        camera = _onboard_camera(config, as_built, stage / "camera", progress)
+        camera, camera_std = _onboard_camera(config, as_built, stage / "camera", progress)
         cal_config = CalibrateConfig(robot=as_built if chain else robot, nominal=nominal, poses=config.poses,
                                      images=config.images, seed=config.seed, solver=config.solver,
                                      workers=config.workers or CalibrateConfig.workers,
-                                     camera=camera, ball_radius=radius, identify=tuple(config.identify))
+                                     camera=camera, ball_radius=radius, identify=tuple(config.identify),
+                                     # The budget of what the camera fit and the radius reading leave
+                                     # uncertain, when they are measured (nothing otherwise: no budget).
+                                     camera_std=camera_std,
+                                     radius_std=None if config.ball_radius is None else config.radius_std,
+                                     camera_std_source=_camera_std_source(config) if camera_std else "")
         cal = _calibrate(cal_config, stage / "calibration", progress)
         _log(progress, f"calibration done ({elapsed(t0)})")
         showcase = config.showcase or config.trajectories[0]
@@ -347,7 +384,7 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
         table["settings"] = {**config.settings_dict(),
                              "as_built": as_built.as_dict() if chain else robot.as_dict()}
         if chain:
-            table["measurement_chain"] = _chain_summary(cal, camera, radius)
+            table["measurement_chain"] = _chain_summary(cal, camera, radius, config, as_built)
         ci = improvement_ci(results, seed=config.seed)
         table["aggregate"]["improvement_ci95"] = [v if math.isfinite(v) else None for v in ci["ci95"]]
         table["aggregate"]["improvement_ci_method"] = (f"paired bootstrap over {SEGMENT_S:g} s blocks of the "
@@ -371,33 +408,61 @@ def _log(progress: bool, message: str) -> None:
         print(f"reproduce: {message}", file=sys.stderr)
 
 
-def _onboard_camera(config: ReproduceConfig, as_built: AsBuilt, out: Path, progress: bool) -> Camera:
-    """The camera model the onboard software uses; a chessboard calibration when asked
-    (its files written into ``out``)."""
+def _onboard_radius(config: ReproduceConfig, as_built: AsBuilt) -> float:
+    """The ball radius the onboard software uses (m): given, the datasheet's, or a micrometer
+    reading of the true ball (simulated: the truth plus the instrument's error)."""
+    if config.ball_radius is None:
+        return BALL_RADIUS
+    if config.ball_radius == "measure":
+        rng = np.random.default_rng([config.seed, RADIUS_STREAM])
+        return measure_radius(as_built.ball_radius, rng, config.radius_std)
+    return float(config.ball_radius)
+
+
+#: Random stream of the simulated radius reading (independent of the capture's and the trials').
+RADIUS_STREAM = 14
+
+
+def _onboard_camera(config: ReproduceConfig, as_built: AsBuilt, out: Path,
+                    progress: bool) -> tuple[Camera, dict | None]:
+    """The camera model the onboard software uses, and its standard deviations when it was
+    calibrated here (a chessboard calibration, its files written into ``out``)."""
     if isinstance(config.camera, Camera):
-        return config.camera
+        return config.camera, config.camera_std
     if config.camera == "datasheet":
-        return Camera.default()
+        return Camera.default(), None
     if config.camera == "as-built":
-        return as_built.camera  # the oracle, for diagnosis only
+        return as_built.camera, None  # the oracle, for diagnosis only
     run = calibrate_camera(CameraCalibrationConfig(robot=as_built, views=config.camera_views,
                                                    seed=config.seed))
     out.mkdir(parents=True, exist_ok=True)
     run.camera.to_json(out / "camera.json")
     write_json(out / "camera_report.json", run.report)
     _log(progress, f"camera calibrated: RMS reprojection {run.report['rms_reprojection_px']:.3f} px")
-    return run.camera  # the fit only: the report's truth columns are scoring
+    # The fit and its standard deviations only: the report's truth columns are scoring.
+    return run.camera, {name: run.fit.std[name] for name in CAMERA_PARAMS}
 
 
-def _chain_summary(cal, camera: Camera, radius: float) -> dict:
-    """What the calibrated controller was given, and the calibration's errors vs the truth."""
+def _camera_std_source(config: ReproduceConfig) -> str:
+    return "camera/camera_report.json" if config.camera == "calibrate" else "the given camera report"
+
+
+def _chain_summary(cal, camera: Camera, radius: float, config: ReproduceConfig, truth: AsBuilt) -> dict:
+    """What the controllers were given, and (scoring) how far the calibrations are from the truth."""
     rep = cal.report
-    out = {"camera": camera.as_dict(), "ball_radius_m": radius,
+    if config.ball_radius == "measure":
+        source = f"micrometer reading (1-sigma {config.radius_std:g} m)"
+    else:
+        source = "datasheet" if config.ball_radius is None else "given"
+    out = {"camera": camera.as_dict(), "ball_radius_m": radius, "ball_radius_source": source,
+           "ball_radius_error_m": radius - truth.ball_radius,
            "mount_rotation_rad": list(cal.mount_rotation) if cal.mount_rotation is not None else None,
            "max_abs_error": rep.get("max_abs_error"),
            "heldout_rms_mm": {g: h["calibrated"]["rms_mm"] for g, h in rep.get("heldout", {}).items()}}
     if "mount_rotation" in rep:
         out["mount_rotation_report"] = rep["mount_rotation"]
+    if "uncertainty" in rep:
+        out["max_abs_error_over_std_total"] = rep["uncertainty"].get("max_abs_error_over_std_total")
     return out
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from calibration.uncertainty import camera_std_from_report
 from delta.camera import Camera
 from evaluation.calibrate import IDENTIFY, MAX_IMAGES, MAX_POSES, MAX_WORKERS
 from evaluation.commands.common import (
@@ -13,45 +14,69 @@ from evaluation.commands.common import (
     float_in_range,
     int_in_range,
     load_as_built,
-    radius_or_as_built,
 )
 from evaluation.recording import add_viewer_options
 from evaluation.reproduce import (
+    CAMERA_MODES,
     MAX_DURATION,
     STANDARD_TRAJECTORIES,
     ReproduceConfig,
     ReproduceError,
     reproduce,
 )
+from sim.micrometer import MICROMETER_STD
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "reproduce",
         help="the main job: calibrate the simulated robot, then reproduce the paper's Table 2",
-        description="Calibrate the as-built robot on the simulator the paper's way, track the ball "
-        "along several trajectories with nominal, calibrated and as-built (oracle) parameters, "
-        "and print Table 2 (TIP, eq. 23) beside the paper's. Writes table2.md, table2.json, "
-        "trials.json, the calibration report, PNG figures and a Rerun recording to --out.",
+        description="The whole chain on the simulated as-built robot, with no oracle value on the "
+        "onboard software's path: calibrate the in-hand camera on a chessboard, read the ball's "
+        "radius with a micrometer, calibrate the kinematics the paper's way (with the camera's "
+        "mount rotation), then track the ball along several trajectories with the nominal and "
+        "calibrated parameters and the as-built oracle, and print Table 2 (TIP, eq. 23) beside "
+        "the paper's. Writes table2.md, table2.json, trials.json, the camera and kinematic "
+        "calibration reports, PNG figures and a Rerun recording to --out. --no-chain gives the "
+        "idealised reproduction (the software's camera, radius and mount are the truth).",
     )
-    p.add_argument("--robot", default="table1", metavar="FILE.json|table1|table1-real|...",
+    p.add_argument("--chain", action=argparse.BooleanOptionalAction, default=True,
+                   help="the whole measurement chain with no oracle value (the default): a chessboard "
+                        "calibration of the camera, a micrometer reading of the ball, the kinematic "
+                        "calibration with the camera's mount rotation, then tracking; --no-chain: "
+                        "the idealised reproduction of earlier versions (the table1 robot with exactly "
+                        "the datasheet camera, radius and mount, which the software assumes too)")
+    p.add_argument("--robot", default=None, metavar="FILE.json|table1-real|table1|...",
                    help="the as-built robot: parameters and optionally camera, ball_radius, "
-                        "mount_rotation (table1-real: table1 with the realistic as-built camera, radius "
-                        "and mount rotation); default table1, with the datasheet camera")
+                        "mount_rotation (default: table1-real, Table 1 with a realistic camera, radius "
+                        "and mount rotation; with --no-chain: table1, with the datasheet camera)")
     add_seed_option(p)
-    p.add_argument("--camera", default="datasheet", metavar="FILE.json|datasheet|calibrate|as-built",
-                   help="the camera model the onboard software uses: a camera file, datasheet (the "
-                        "default), calibrate (a chessboard calibration on the simulator first) or "
-                        "as-built (the simulator's true camera: an oracle, for diagnosis only)")
-    p.add_argument("--ball-radius", type=radius_or_as_built, default=None, metavar="R|as-built",
-                   help="the ball's radius as measured (m; default: the datasheet's); as-built: the "
-                        "truth (an oracle)")
-    p.add_argument("--identify", action="append", choices=IDENTIFY, default=[], metavar="WHAT",
-                   help="also fit in the kinematic calibration: mount-rotation (the camera's rotation "
-                        "on its mount, then given to the calibrated controller)")
-    p.add_argument("--chain", action="store_true",
-                   help="the whole measurement chain with no oracle value: --camera calibrate "
-                        "--identify mount-rotation (give the measured --ball-radius)")
+    p.add_argument("--camera", default=None, metavar="FILE.json|calibrate|datasheet|as-built",
+                   help="the camera model the onboard software uses: calibrate (a chessboard "
+                        "calibration on the simulator first; the default), a camera file, datasheet "
+                        "(the default with --no-chain) or as-built (the simulator's true camera: an "
+                        "oracle, for diagnosis only)")
+    p.add_argument("--camera-report", type=Path, default=None, metavar="FILE",
+                   help="with --camera FILE.json: that camera's camera_report.json (calibrate-camera), "
+                        "whose standard deviations are propagated into the kinematic calibration's "
+                        "standard errors (with --camera calibrate this happens by itself)")
+    p.add_argument("--camera-views", type=int_in_range(1, 40), default=8, metavar="N",
+                   help="with --camera calibrate: chessboard views per board placement (5 "
+                        "placements), 1-40 (default: 8)")
+    p.add_argument("--ball-radius", type=_radius, default=None, metavar="R|measure|datasheet|as-built",
+                   help="the ball radius the onboard software uses: R (m, as you measured it), "
+                        "measure (a simulated micrometer reading of the true ball, the default), "
+                        "datasheet (19 mm, the default with --no-chain) or as-built (the truth: an "
+                        "oracle)")
+    p.add_argument("--ball-radius-std", type=float_in_range(0.0, 1e-3, "m"), default=MICROMETER_STD,
+                   metavar="S", help=f"1-sigma error of the measured radius (m): the simulated "
+                                     f"micrometer's and the one propagated into the calibration's "
+                                     f"standard errors (default: {MICROMETER_STD:g})")
+    p.add_argument("--identify", action="append", choices=(*IDENTIFY, "none"), default=None,
+                   metavar="WHAT",
+                   help="what the kinematic calibration fits besides the paper's unknowns: "
+                        "mount-rotation (the camera's rotation on its mount, then given to the "
+                        "calibrated controller; the default) or none (the default with --no-chain)")
     p.add_argument("--out", type=Path, default=Path("results"), metavar="DIR",
                    help="output directory (default: results)")
     p.add_argument("--quick", action="store_true",
@@ -77,27 +102,46 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _radius(text: str) -> float | str:
+    """argparse type of ``--ball-radius``: metres in [0.001, 0.2], or a mode name."""
+    return text if text in ("measure", "datasheet", "as-built") else float_in_range(1e-3, 0.2, "m")(text)
+
+
 def run(args: argparse.Namespace) -> int:
     overrides = {k: v for k, v in (("poses", args.poses), ("images", args.images),
                                    ("duration", args.duration), ("error_scale", args.error_scale))
                  if v is not None}
     if args.trajectories:
         overrides["trajectories"] = tuple(args.trajectories)
-    robot = load_as_built(args.robot)
-    camera_spec = "calibrate" if args.chain else args.camera
-    identify = tuple(dict.fromkeys([*args.identify, *(["mount-rotation"] if args.chain else [])]))
-    if args.chain and args.camera not in ("datasheet", "calibrate"):
-        raise ReproduceError(f"--chain calibrates the camera; drop --camera {args.camera}")
-    if args.ball_radius == "as-built":
+    base = ReproduceConfig if args.chain else ReproduceConfig.idealised
+    robot_spec = args.robot or ("table1-real" if args.chain else "table1")
+    robot = load_as_built(robot_spec)
+    camera_spec = args.camera or ("calibrate" if args.chain else "datasheet")
+    radius = args.ball_radius or ("measure" if args.chain else "datasheet")
+    if radius == "as-built":
         radius = robot.ball_radius  # the oracle, for diagnosis only
+    elif radius == "datasheet":
+        radius = None
+    if args.identify is None:
+        identify = ("mount-rotation",) if args.chain else ()
+    elif "none" in args.identify:
+        if len(set(args.identify)) > 1:
+            others = sorted(set(args.identify) - {"none"})
+            raise ReproduceError(f"--identify none cannot be combined with {others}")
+        identify = ()
     else:
-        radius = args.ball_radius
-    camera = (camera_spec if camera_spec in ("datasheet", "calibrate", "as-built")
-              else Camera.from_json(camera_spec))
-    ideal_builtin = args.robot in ("nominal", "table1", "as-built", "ideal-camera")
+        identify = tuple(dict.fromkeys(args.identify))
+    camera = camera_spec if camera_spec in CAMERA_MODES else Camera.from_json(camera_spec)
+    if args.camera_report is not None and not isinstance(camera, Camera):
+        raise ReproduceError(f"--camera-report goes with --camera FILE.json, not --camera {camera_spec}")
+    camera_std = None if args.camera_report is None else camera_std_from_report(args.camera_report)
+    # A built-in robot with the datasheet camera goes in as its parameters: the idealised
+    # robot, simulated exactly as before the as-built camera existed.
+    ideal_builtin = robot_spec in ("nominal", "table1", "as-built", "ideal-camera")
     overrides.update(seed=args.seed, solver=args.solver, workers=args.workers,
-                     robot=robot.params if ideal_builtin else robot, robot_label=args.robot,
-                     camera=camera, ball_radius=radius, identify=identify)
-    config = ReproduceConfig.quick(**overrides) if args.quick else ReproduceConfig(**overrides)
+                     robot=robot.params if ideal_builtin else robot, robot_label=robot_spec,
+                     camera=camera, camera_views=args.camera_views, ball_radius=radius,
+                     radius_std=args.ball_radius_std, camera_std=camera_std, identify=identify)
+    config = ReproduceConfig.quick(**overrides) if args.quick else base(**overrides)
     reproduce(config, args.out, viewer=args, progress=not args.quiet, force=args.force)
     return 0

@@ -10,10 +10,13 @@ import numpy as np
 import pytest
 
 import evaluation.reproduce as reproduce_mod
+from calibration.uncertainty import CAMERA_PARAMS
 from controller.vision import measure_ball
 from delta.asbuilt import AsBuilt, rotation_xyz
+from delta.params import DeltaParams
 from evaluation.experiment import run_trial
 from evaluation.reproduce import ReproduceConfig, reproduce
+from sim.micrometer import MICROMETER_STD
 from sim.world import World, WorldConfig
 
 TRUTH = AsBuilt.load("table1-real")  # realistic camera, radius +0.015 mm, mount (0.3, -0.2, 0.4) deg
@@ -52,11 +55,14 @@ class _Stop(Exception):
 
 def test_reproduce_chain_hands_on_only_what_the_software_knows(tmp_path, monkeypatch):
     fitted = replace(TRUTH.camera, fx=TRUTH.camera.fx - 0.03, cx=TRUTH.camera.cx - 0.2)  # a chessboard fit
+    # Standard deviations of calibrate-camera's size (px; k1, k2, p1, p2 dimensionless).
+    std = dict(zip(CAMERA_PARAMS, (0.08, 0.08, 0.11, 0.08, 3e-4, 1e-3, 3e-5, 4e-5), strict=True))
     calls: dict = {}
 
     def fake_camera_calibration(config):
         calls["camera_config"] = config
-        return SimpleNamespace(camera=fitted, report={"rms_reprojection_px": 0.04})
+        return SimpleNamespace(camera=fitted, fit=SimpleNamespace(std=std),
+                               report={"rms_reprojection_px": 0.04})
 
     real_calibrate = reproduce_mod.calibrate
 
@@ -72,20 +78,26 @@ def test_reproduce_chain_hands_on_only_what_the_software_knows(tmp_path, monkeyp
     monkeypatch.setattr(reproduce_mod, "calibrate_camera", fake_camera_calibration)
     monkeypatch.setattr(reproduce_mod, "calibrate", calibrate_spy)
     monkeypatch.setattr(reproduce_mod, "run_trials", trials_spy)
-    config = ReproduceConfig.quick(robot=TRUTH, robot_label="table1-real", poses=20, images=3,
-                                   trajectories=("line",), workers=1, camera="calibrate",
-                                   ball_radius=0.01902, identify=("mount-rotation",))
+    # The defaults are the chain: table1-real, chessboard camera, micrometer radius, mount identified.
+    config = ReproduceConfig.quick(poses=20, images=3, trajectories=("line",), workers=1)
     with pytest.raises(_Stop):
         reproduce(config, tmp_path / "out", progress=False)
+    # The simulator renders the as-built camera.
+    assert calls["camera_config"].robot.as_dict() == TRUTH.as_dict()
     cal = calls["calibrate_config"]
-    # The kinematic calibration measures with the fitted camera and the user's radius.
-    assert cal.camera == fitted != TRUTH.camera and cal.ball_radius == 0.01902
+    # The kinematic calibration measures with the fitted camera and a micrometer reading: the
+    # truth plus N(0, 1 um); 5 sigma bounds it, and it is not the truth itself.
+    radius = cal.ball_radius
+    assert cal.camera == fitted != TRUTH.camera
+    assert radius != TRUTH.ball_radius and abs(radius - TRUTH.ball_radius) < 5 * MICROMETER_STD
     assert cal.identify == ("mount-rotation",)
+    # What the camera fit and the reading leave uncertain is propagated.
+    assert cal.camera_std == std and cal.radius_std == MICROMETER_STD
     mount = calls["run"].mount_rotation
     assert mount is not None and mount != TRUTH.mount_rotation
     jobs = {j.label: j for j in calls["jobs"]}
     for label in ("nominal", "calibrated"):
-        assert jobs[label].camera == fitted and jobs[label].ball_radius == 0.01902
+        assert jobs[label].camera == fitted and jobs[label].ball_radius == radius
     assert jobs["nominal"].mount_rotation is None  # the design mount
     assert jobs["calibrated"].mount_rotation == mount and jobs["calibrated"].params is calls["run"].params
     # Only the oracle row sees the truth.
@@ -103,6 +115,62 @@ def test_chain_options_are_validated():
         ReproduceConfig(identify=("offsets",))
     with pytest.raises(ReproduceError, match="ball radius"):
         ReproduceConfig(ball_radius=19.0)
+    with pytest.raises(ReproduceError, match="ball radius"):
+        ReproduceConfig(ball_radius="caliper")
+    with pytest.raises(ReproduceError, match="ball-radius std"):
+        ReproduceConfig(radius_std=-1e-6)
+
+
+def _config_of(monkeypatch, argv: list[str]) -> ReproduceConfig:
+    """The ReproduceConfig that ``robotenis reproduce ARGV`` builds (the run itself stopped)."""
+    import evaluation.commands.reproduce as command
+    from evaluation.cli import main
+
+    seen = {}
+
+    def stop(config, out, **kw):
+        seen["config"] = config
+        return {}
+
+    monkeypatch.setattr(command, "reproduce", stop)
+    assert main(["reproduce", *argv]) == 0
+    return seen["config"]
+
+
+def test_reproduce_cli_defaults_to_the_chain_and_no_chain_is_the_idealised_run(monkeypatch):
+    chain = _config_of(monkeypatch, [])
+    assert (chain.robot_label, chain.camera, chain.ball_radius, chain.identify) == (
+        "table1-real", "calibrate", "measure", ("mount-rotation",))
+    assert chain.robot.as_dict() == TRUTH.as_dict() and chain.measurement_chain
+    ideal = _config_of(monkeypatch, ["--no-chain"])
+    assert ideal == ReproduceConfig.idealised() and not ideal.measurement_chain
+    # The bare parameters: the idealised simulation.
+    assert isinstance(ideal.robot, DeltaParams) and ideal.robot.as_dict() == TRUTH.params.as_dict()
+    # Single options still override either way.
+    mixed = _config_of(monkeypatch, ["--camera", "as-built", "--ball-radius", "as-built",
+                                     "--identify", "none"])
+    assert mixed.camera == "as-built" and mixed.ball_radius == TRUTH.ball_radius and mixed.identify == ()
+
+
+def test_reproduce_cli_refuses_identify_none_with_a_name(capsys):
+    from evaluation.cli import main
+
+    assert main(["reproduce", "--identify", "none", "--identify", "mount-rotation"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--identify none cannot be combined" in err[0]
+
+
+def test_micrometer_reading_is_seeded_and_bounded():
+    import numpy as np
+
+    from sim.errors import SimError
+    from sim.micrometer import measure_radius
+
+    a = measure_radius(0.019015, np.random.default_rng(3))
+    assert a == measure_radius(0.019015, np.random.default_rng(3)) != 0.019015
+    assert measure_radius(0.019015, np.random.default_rng(3), std=0.0) == 0.019015
+    with pytest.raises(SimError, match="micrometer std"):
+        measure_radius(0.019015, np.random.default_rng(3), std=float("nan"))
 
 
 def test_track_cli_takes_camera_radius_and_mount_files(tmp_path, capsys):
@@ -129,3 +197,20 @@ def test_track_cli_takes_camera_radius_and_mount_files(tmp_path, capsys):
                  "--out", str(tmp_path / "u")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "mount-rotation file" in err[0] and "radians" in err[0]
+
+
+def test_reproduce_takes_a_camera_files_report_and_refuses_it_without_one(tmp_path, monkeypatch, capsys):
+    import json
+
+    from evaluation.cli import main
+
+    cam = tmp_path / "camera.json"
+    TRUTH.camera.to_json(cam)
+    report = tmp_path / "camera_report.json"
+    report.write_text(json.dumps({"parameters": {name: {"std": 0.5} for name in CAMERA_PARAMS}}))
+    config = _config_of(monkeypatch, ["--camera", str(cam), "--camera-report", str(report)])
+    assert config.camera == TRUTH.camera and config.camera_std == {name: 0.5 for name in CAMERA_PARAMS}
+    capsys.readouterr()
+    assert main(["reproduce", "--camera-report", str(report)]) == 2  # the camera is calibrated here
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--camera-report goes with --camera FILE.json" in err[0]
