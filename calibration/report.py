@@ -158,18 +158,21 @@ def _uncertainty_section(result: CalibrationResult, u: Propagation, rows: list[d
     """The inputs propagated, each one's +1-sigma effect per parameter, and the score vs truth."""
     scale = np.array([_unit(n)[1] for n in result.names])
     inp = u.inputs
+    corr = inp.camera_correlation
     out = {
         "method": "linearised: central differences (+-1 sigma) of the whole re-measure -> increments "
-                  "-> solve chain; Sigma_total = Sigma_fit + sum_k J_k sigma_k^2 J_k^T",
+                  "-> solve chain; Sigma_total = Sigma_fit + S_cam rho S_cam^T + S_R S_R^T, S = the "
+                  "shifts per +1 sigma, rho the camera parameters' correlation",
         "camera_std": dict(inp.camera_std), "camera_std_source": inp.source,
         "camera": inp.camera.as_dict(), "ball_radius_m": inp.radius, "ball_radius_std_m": inp.radius_std,
         "shift_per_sigma": {name: dict(zip(result.names, (shift * scale).tolist(), strict=True))
                             for name, shift in u.shifts.items()},
         "units": "shift_per_sigma in mm (deg for angles) per +1 sigma of the input",
-        "note": "camera covariance taken diagonal (calibrateCameraExtended reports standard deviations "
-                "only; fx, fy are in practice positively correlated, which the diagonal form can "
-                "understate by up to ~sqrt(2) in the depth scale). Not included: the vision's own "
-                "systematic errors and the mount rotation when it is not identified.",
+        "camera_correlation": "full (the camera fit's correlation matrix)" if corr is not None else
+                              "none given: taken diagonal (correlated pairs such as fx-fy, k1-k2 make "
+                              "that an approximation in either direction)",
+        "note": "Not included: the vision's own systematic errors and the mount rotation when it is "
+                "not identified.",
     }
     scores = [r["error_over_std_total"] for r in rows if r.get("error_over_std_total") is not None]
     if scores:

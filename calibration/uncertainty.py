@@ -29,10 +29,13 @@ better than the perturbation (a 1-sigma step). The radius enters the cone
 back-projection linearly, so a radius change scales every centre by R'/R.
 Identity round trip: the centres are reproduced to ~1e-12 m (tested).
 
-The camera parameters' covariance is taken diagonal (``calibrateCameraExtended``
-reports standard deviations only); fx and fy are in practice positively
-correlated (both scale with the board distance), so the diagonal form can
-understate the depth-scale part by up to ~sqrt(2) — stated in the report.
+The camera parameters are correlated (fx with fy ~+0.98, k1 with k2 ~-0.9,
+cx with p2 ~+0.9 on the default chessboard fit), so with the fit's
+correlation matrix (``camera_report.json`` → ``correlation``, from
+:mod:`calibration.camera_covariance`) the camera's part is
+``S rho S^T`` with ``S`` the shifts per +1 sigma; without it (an older
+report, or standard deviations only) it is taken diagonal — stated in the
+report.
 """
 
 from __future__ import annotations
@@ -84,6 +87,10 @@ class InputUncertainty:
         1-sigma tolerance of the radius (m).
     source : str
         Where ``camera_std`` came from (for the report).
+    camera_correlation : array-like, shape (8, 8), or None
+        Correlation matrix of the camera parameters in :data:`CAMERA_PARAMS`
+        order (symmetric, unit diagonal, positive semi-definite); None: taken
+        diagonal.
     """
 
     camera: Camera
@@ -91,6 +98,7 @@ class InputUncertainty:
     camera_std: Mapping[str, float]
     radius_std: float = DEFAULT_RADIUS_STD
     source: str = ""
+    camera_correlation: object = None
 
     def __post_init__(self) -> None:
         std = dict(self.camera_std)
@@ -111,6 +119,8 @@ class InputUncertainty:
             raise UncertaintyInputError(f"the radius tolerance {self.radius_std:g} m exceeds "
                                         f"{_MAX_REL_STD:.0%} of the radius {self.radius:g} m; "
                                         "give it in metres")
+        if self.camera_correlation is not None:
+            object.__setattr__(self, "camera_correlation", checked_correlation(self.camera_correlation))
         object.__setattr__(self, "camera_std", {k: float(std[k]) for k in CAMERA_PARAMS if k in std})
         object.__setattr__(self, "radius_std", float(self.radius_std))
 
@@ -148,6 +158,64 @@ def camera_std_from_report(path) -> dict[str, float]:
                                             f"number >= 0, got {s!r}")
             out[name] = float(s)
         return out
+
+    return load_json_file(path, parse, UncertaintyInputError, "camera report")
+
+
+def checked_correlation(matrix) -> np.ndarray:
+    """A camera correlation matrix over :data:`CAMERA_PARAMS`, validated (read-only copy).
+
+    Raises
+    ------
+    UncertaintyInputError
+        Not an (8, 8) finite, symmetric matrix with unit diagonal, entries in
+        [-1, 1] and no negative eigenvalue (beyond rounding).
+    """
+    try:
+        rho = np.array(matrix, dtype=float)
+    except (TypeError, ValueError):
+        raise UncertaintyInputError("the camera correlation must be a matrix of numbers") from None
+    n = len(CAMERA_PARAMS)
+    if rho.shape != (n, n) or not np.all(np.isfinite(rho)):
+        raise UncertaintyInputError(f"the camera correlation must be a finite {n}x{n} matrix over "
+                                    f"{list(CAMERA_PARAMS)}, got shape {rho.shape}")
+    # 1e-9: JSON round trips and the symmetrisation leave ~1e-16; anything larger is not rounding.
+    if (np.max(np.abs(rho - rho.T)) > 1e-9 or np.max(np.abs(np.diag(rho) - 1)) > 1e-9
+            or np.max(np.abs(rho)) > 1 + 1e-9 or np.min(np.linalg.eigvalsh((rho + rho.T) / 2)) < -1e-9):
+        raise UncertaintyInputError("the camera correlation must be symmetric with a unit diagonal, "
+                                    "entries in [-1, 1] and no negative eigenvalue")
+    rho = (rho + rho.T) / 2
+    rho.setflags(write=False)
+    return rho
+
+
+def camera_correlation_from_report(path) -> np.ndarray | None:
+    """``correlation`` of a camera report over :data:`CAMERA_PARAMS`, or None if it has none.
+
+    The report's ``correlation`` is ``{"names": [...], "matrix": [[...]]}``
+    over the fitted intrinsics (a superset of :data:`CAMERA_PARAMS` when k3
+    was fitted: the sub-block is kept).
+    """
+
+    def parse(d) -> np.ndarray | None:
+        block = d.get("correlation") if isinstance(d, dict) else None
+        if block is None:
+            return None
+        names = block.get("names") if isinstance(block, dict) else None
+        matrix = block.get("matrix") if isinstance(block, dict) else None
+        if not (isinstance(names, list) and isinstance(matrix, list)) or any(
+                n not in names for n in CAMERA_PARAMS):
+            raise UncertaintyInputError(f"camera report: correlation must hold 'names' (including "
+                                        f"{list(CAMERA_PARAMS)}) and 'matrix'")
+        try:
+            full = np.array(matrix, dtype=float)
+        except (TypeError, ValueError):
+            raise UncertaintyInputError("camera report: correlation.matrix must be numbers") from None
+        if full.shape != (len(names), len(names)):
+            raise UncertaintyInputError(f"camera report: correlation.matrix must be "
+                                        f"{len(names)}x{len(names)}, got shape {full.shape}")
+        idx = [names.index(n) for n in CAMERA_PARAMS]
+        return checked_correlation(full[np.ix_(idx, idx)])
 
     return load_json_file(path, parse, UncertaintyInputError, "camera report")
 
@@ -280,7 +348,7 @@ def propagate(data: CalibrationData, result, inputs: InputUncertainty, resolve) 
     """
     n = len(result.U)
     shifts: dict[str, np.ndarray] = {}
-    cov_cam, cov_rad = np.zeros((n, n)), np.zeros((n, n))
+    cov_rad = np.zeros((n, n))
     sigmas = inputs.sigmas()
     for name, sigma in sigmas.items():
         ends = []
@@ -297,8 +365,10 @@ def propagate(data: CalibrationData, result, inputs: InputUncertainty, resolve) 
         shifts[name] = shift
         if name == "radius":
             cov_rad += np.outer(shift, shift)
-        else:
-            cov_cam += np.outer(shift, shift)
+    # The camera's part: S rho S^T over the camera parameters (rho = I without a correlation).
+    S = np.column_stack([shifts.get(name, np.zeros(n)) for name in CAMERA_PARAMS])
+    rho = inputs.camera_correlation
+    cov_cam = S @ (np.eye(len(CAMERA_PARAMS)) if rho is None else rho) @ S.T
     return Propagation(names=list(result.names), cov_fit=np.asarray(result.covariance, float),
                        cov_camera=cov_cam, cov_radius=cov_rad,
                        shifts=shifts, sigmas=sigmas, inputs=inputs)

@@ -106,6 +106,9 @@ class CalibrateConfig:
         :data:`calibration.uncertainty.DEFAULT_RADIUS_STD`.
     camera_std_source : str
         Where ``camera_std`` came from (recorded in the report).
+    camera_correlation : (8, 8) array or None
+        Correlation of the camera parameters (:data:`calibration.uncertainty.CAMERA_PARAMS`
+        order; calibrate-camera's ``correlation``); None: taken diagonal.
     """
 
     robot: AsBuilt | DeltaParams | None = field(default_factory=DeltaParams.table1)
@@ -128,6 +131,7 @@ class CalibrateConfig:
     camera_std: dict | None = None
     radius_std: float | None = None
     camera_std_source: str = ""
+    camera_correlation: np.ndarray | None = field(default=None, compare=False)
 
     @property
     def propagates(self) -> bool:
@@ -278,7 +282,7 @@ def calibrate(config: CalibrateConfig, *, data: CalibrationData | None = None,
             camera=_software_camera(config, as_built), radius=config.ball_radius,
             camera_std=config.camera_std or {},
             radius_std=DEFAULT_RADIUS_STD if config.radius_std is None else config.radius_std,
-            source=config.camera_std_source)
+            source=config.camera_std_source, camera_correlation=config.camera_correlation)
         budget = propagate(data, res, inputs, lambda d: resolve(d).U)
         timings["uncertainty_s"] = time.perf_counter() - t0
     obs = analyse(data, res.params, res.P0, mount_rotation=res.mount_rotation)

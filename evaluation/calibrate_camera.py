@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from calibration.camera import DEFAULT_FLAGS, STD_NAMES, CameraFit, calibrate_views, detect_corners
+from calibration.camera_covariance import correlation, fixed_intrinsics, intrinsic_covariance
+from calibration.uncertainty import CAMERA_PARAMS
 from delta.asbuilt import AsBuilt, rotation_xyz
 from delta.camera import Camera
 from delta.errors import RobotenisError, UnreachablePoseError
@@ -104,11 +106,13 @@ class CameraCalibrationConfig:
 
 @dataclass(frozen=True, eq=False)
 class CameraCalibrationRun:
-    """The outcome: the calibrated camera (``camera.json``) and the report (``camera_report.json``)."""
+    """The outcome: the calibrated camera (``camera.json``), the report (``camera_report.json``)
+    and the correlation of the camera parameters (shape (8, 8), :data:`CAMERA_PARAMS` order)."""
 
     camera: Camera
     fit: CameraFit
     report: dict
+    correlation: np.ndarray
 
 
 def plan_views(config: CameraCalibrationConfig, rng: np.random.Generator):
@@ -171,11 +175,19 @@ def calibrate_camera(config: CameraCalibrationConfig) -> CameraCalibrationRun:
             reasons[k] = why
     tc = time.perf_counter()
     fit = calibrate_views(board.corners(), views, config.datasheet, flags=config.flags, reasons=reasons)
+    cov, names = intrinsic_covariance(board.corners(), [views[i] for i in fit.used], fit.camera,
+                                      fit.rvecs, fit.tvecs, fixed=fixed_intrinsics(config.flags))
     t_fit = time.perf_counter() - tc
     report = _report(config, fit, len(plan))
+    rho = correlation(cov)
+    report["correlation"] = {"names": list(names), "matrix": rho.tolist(),
+                             "note": "the fit's linearised covariance (calibration.camera_covariance); "
+                                     "its diagonal reproduces the std column"}
     report["timings_s"] = {"render": t_render, "detect": t_detect, "calibrate": t_fit,
                            "total": time.perf_counter() - t0}
-    return CameraCalibrationRun(camera=fit.camera, fit=fit, report=report)
+    idx = [names.index(n) for n in CAMERA_PARAMS]
+    return CameraCalibrationRun(camera=fit.camera, fit=fit, report=report,
+                                correlation=rho[np.ix_(idx, idx)])
 
 
 def _report(config: CameraCalibrationConfig, fit: CameraFit, n_views: int) -> dict:

@@ -103,8 +103,9 @@ class ReproduceConfig:
     datasheet's); ``camera`` is what the onboard software measures with —
     ``"calibrate"`` (a chessboard calibration on the simulator first,
     ``camera_views`` views per board placement; the default), ``"datasheet"``,
-    a :class:`Camera` (a camera file, its standard deviations ``camera_std``
-    from its ``camera_report.json`` if known) or ``"as-built"`` (the truth: an oracle);
+    a :class:`Camera` (a camera file; its standard deviations ``camera_std``
+    and ``camera_correlation`` from its ``camera_report.json`` if known) or
+    ``"as-built"`` (the truth: an oracle);
     ``ball_radius`` the radius the software uses (m), ``"measure"`` (a
     simulated micrometer reading of the true ball, 1-sigma ``radius_std``; the
     default) or None (the datasheet's); ``identify`` what the kinematic
@@ -132,6 +133,7 @@ class ReproduceConfig:
     ball_radius: float | str | None = "measure"
     radius_std: float = MICROMETER_STD
     camera_std: dict | None = None
+    camera_correlation: np.ndarray | None = field(default=None, compare=False)
     identify: tuple[str, ...] = ("mount-rotation",)
     camera_views: int = 8
 
@@ -174,7 +176,8 @@ class ReproduceConfig:
                 isinstance(self.ball_radius, int | float) and 1e-3 <= self.ball_radius <= 0.2):
             raise ReproduceError(f"ball radius must lie in [0.001, 0.2] m (or be 'measure'), got "
                                  f"{self.ball_radius!r}")
-        if self.camera_std is not None and not isinstance(self.camera, Camera):
+        if (self.camera_std is not None or self.camera_correlation is not None) and not isinstance(
+                self.camera, Camera):
             raise ReproduceError("camera standard deviations (a camera report) go with a camera file only; "
                                  f"camera is {self.camera!r}")
         if not (isinstance(self.radius_std, int | float) and 0 <= self.radius_std <= 1e-3):
@@ -190,7 +193,8 @@ class ReproduceConfig:
 
     def settings_dict(self) -> dict:
         """The settings as recorded in ``table2.json`` (the robot by its label)."""
-        chain = ("camera", "ball_radius", "radius_std", "camera_std", "identify", "camera_views")
+        chain = ("camera", "ball_radius", "radius_std", "camera_std", "camera_correlation", "identify",
+             "camera_views")
         out = {f.name: getattr(self, f.name) for f in fields(self)
                if f.name not in ("robot", "robot_label", *chain)}
         out["trajectories"] = list(self.trajectories)
@@ -346,7 +350,7 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
             as_built.to_json(stage / "as_built.json")
         else:
             robot.to_json(stage / "as_built.json")
-        camera, camera_std = _onboard_camera(config, as_built, stage / "camera", progress)
+        camera, camera_std, correlation = _onboard_camera(config, as_built, stage / "camera", progress)
         cal_config = CalibrateConfig(robot=as_built if chain else robot, nominal=nominal, poses=config.poses,
                                      images=config.images, seed=config.seed, solver=config.solver,
                                      workers=config.workers or CalibrateConfig.workers,
@@ -355,7 +359,8 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
                                      # uncertain, when they are measured (nothing otherwise: no budget).
                                      camera_std=camera_std,
                                      radius_std=None if config.ball_radius is None else config.radius_std,
-                                     camera_std_source=_camera_std_source(config) if camera_std else "")
+                                     camera_std_source=_camera_std_source(config) if camera_std else "",
+                                     camera_correlation=correlation)
         cal = _calibrate(cal_config, stage / "calibration", progress)
         _log(progress, f"calibration done ({elapsed(t0)})")
         showcase = config.showcase or config.trajectories[0]
@@ -424,15 +429,15 @@ RADIUS_STREAM = 14
 
 
 def _onboard_camera(config: ReproduceConfig, as_built: AsBuilt, out: Path,
-                    progress: bool) -> tuple[Camera, dict | None]:
-    """The camera model the onboard software uses, and its standard deviations when it was
-    calibrated here (a chessboard calibration, its files written into ``out``)."""
+                    progress: bool) -> tuple[Camera, dict | None, np.ndarray | None]:
+    """The camera model the onboard software uses, and its standard deviations and correlation
+    when known (a camera report, or a chessboard calibration here, its files written into ``out``)."""
     if isinstance(config.camera, Camera):
-        return config.camera, config.camera_std
+        return config.camera, config.camera_std, config.camera_correlation
     if config.camera == "datasheet":
-        return Camera.default(), None
+        return Camera.default(), None, None
     if config.camera == "as-built":
-        return as_built.camera, None  # the oracle, for diagnosis only
+        return as_built.camera, None, None  # the oracle, for diagnosis only
     run = calibrate_camera(CameraCalibrationConfig(robot=as_built, views=config.camera_views,
                                                    seed=config.seed))
     out.mkdir(parents=True, exist_ok=True)
@@ -440,7 +445,7 @@ def _onboard_camera(config: ReproduceConfig, as_built: AsBuilt, out: Path,
     write_json(out / "camera_report.json", run.report)
     _log(progress, f"camera calibrated: RMS reprojection {run.report['rms_reprojection_px']:.3f} px")
     # The fit and its standard deviations only: the report's truth columns are scoring.
-    return run.camera, {name: run.fit.std[name] for name in CAMERA_PARAMS}
+    return run.camera, {name: run.fit.std[name] for name in CAMERA_PARAMS}, run.correlation
 
 
 def _camera_std_source(config: ReproduceConfig) -> str:

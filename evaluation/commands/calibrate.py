@@ -27,6 +27,7 @@ from calibration.solver import SOLVERS, WEIGHTS
 from calibration.uncertainty import (
     CAMERA_PARAMS,
     DEFAULT_RADIUS_STD,
+    camera_correlation_from_report,
     camera_estimate_from_report,
     camera_std_from_report,
 )
@@ -160,9 +161,10 @@ def config_from_args(args: argparse.Namespace) -> CalibrateConfig:
     lo, hi = args.distance_range
     if not 0 <= lo < hi:
         raise CalibrateConfigError(f"--distance-range must satisfy 0 <= LO < HI (cm), got {lo} {hi}")
-    camera_std = None
+    camera_std = correlation = None
     if args.camera_report is not None:
         camera_std = camera_std_from_report(args.camera_report)
+        correlation = camera_correlation_from_report(args.camera_report)
         in_use = camera if camera is not None else robot.camera
         estimate = camera_estimate_from_report(args.camera_report)
         used = {k: getattr(in_use, k) for k in CAMERA_PARAMS}
@@ -178,7 +180,8 @@ def config_from_args(args: argparse.Namespace) -> CalibrateConfig:
                            workers=args.workers, exact_sim=args.exact_sim,
                            identify=tuple(dict.fromkeys(args.identify)), camera_std=camera_std,
                            radius_std=args.ball_radius_std,
-                           camera_std_source=str(args.camera_report) if args.camera_report else "")
+                           camera_std_source=str(args.camera_report) if args.camera_report else "",
+                           camera_correlation=correlation)
 
 
 def _summary(report: dict, paths: dict) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from calibration.uncertainty import camera_std_from_report
+from calibration.uncertainty import camera_correlation_from_report, camera_std_from_report
 from delta.camera import Camera
 from evaluation.calibrate import IDENTIFY, MAX_IMAGES, MAX_POSES, MAX_WORKERS
 from evaluation.commands.common import (
@@ -134,14 +134,18 @@ def run(args: argparse.Namespace) -> int:
     camera = camera_spec if camera_spec in CAMERA_MODES else Camera.from_json(camera_spec)
     if args.camera_report is not None and not isinstance(camera, Camera):
         raise ReproduceError(f"--camera-report goes with --camera FILE.json, not --camera {camera_spec}")
-    camera_std = None if args.camera_report is None else camera_std_from_report(args.camera_report)
+    camera_std = correlation = None
+    if args.camera_report is not None:
+        camera_std = camera_std_from_report(args.camera_report)
+        correlation = camera_correlation_from_report(args.camera_report)
     # A built-in robot with the datasheet camera goes in as its parameters: the idealised
     # robot, simulated exactly as before the as-built camera existed.
     ideal_builtin = robot_spec in ("nominal", "table1", "as-built", "ideal-camera")
     overrides.update(seed=args.seed, solver=args.solver, workers=args.workers,
                      robot=robot.params if ideal_builtin else robot, robot_label=robot_spec,
                      camera=camera, camera_views=args.camera_views, ball_radius=radius,
-                     radius_std=args.ball_radius_std, camera_std=camera_std, identify=identify)
+                     radius_std=args.ball_radius_std, camera_std=camera_std,
+                     camera_correlation=correlation, identify=identify)
     config = ReproduceConfig.quick(**overrides) if args.quick else base(**overrides)
     reproduce(config, args.out, viewer=args, progress=not args.quiet, force=args.force)
     return 0

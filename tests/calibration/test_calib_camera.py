@@ -89,3 +89,8 @@ def test_calibrate_camera_workflow_meets_its_figures():
         assert abs(row["error"]) <= 3 * row["std"], (name, row)
     assert rep["focal_and_principal_point_within_3_sigma"]
     assert math.isclose(run.camera.fx, rep["parameters"]["fx"]["estimate"])
+    # The full correlation goes with the report (diagonal 1, over the fitted intrinsics).
+    corr = rep["correlation"]
+    assert corr["names"] == ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"]
+    np.testing.assert_allclose(np.diag(corr["matrix"]), 1.0)
+    np.testing.assert_array_equal(run.correlation, np.array(corr["matrix"]))

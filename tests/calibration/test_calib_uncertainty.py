@@ -170,3 +170,61 @@ def test_cli_bad_radius_std_is_exit_2(tmp_path, capsys):
               "--ball-radius-std", "-1"])
     assert exc.value.code == 2
     assert "--ball-radius-std" in capsys.readouterr().err
+
+
+def test_camera_correlation_enters_as_s_rho_s(clean_data):
+    from calibration.uncertainty import CAMERA_PARAMS
+
+    nominal = DeltaParams.nominal()
+    res = solve(clean_data, nominal)
+    std = {"fx": 0.08, "fy": 0.08, "k1": 3e-4, "k2": 1e-3}
+    rho = np.eye(len(CAMERA_PARAMS))
+    rho[0, 1] = rho[1, 0] = 0.98  # fx, fy
+    rho[4, 5] = rho[5, 4] = -0.89  # k1, k2
+
+    def budget(correlation):
+        inputs = InputUncertainty(Camera.default(), BALL_RADIUS, std, radius_std=0.0,
+                                  camera_correlation=correlation)
+        return propagate(clean_data, res, inputs, lambda d: solve(d, nominal).U)
+
+    diag, full = budget(None), budget(rho)
+    S = {n: full.shifts[n] for n in std}
+    expected = sum(np.outer(S[n], S[n]) for n in std)
+    np.testing.assert_allclose(diag.cov_camera, expected, rtol=1e-12, atol=1e-20)
+    expected += 0.98 * (np.outer(S["fx"], S["fy"]) + np.outer(S["fy"], S["fx"]))
+    expected -= 0.89 * (np.outer(S["k1"], S["k2"]) + np.outer(S["k2"], S["k1"]))
+    np.testing.assert_allclose(full.cov_camera, expected, rtol=1e-12, atol=1e-20)
+    # An identity correlation is the diagonal form exactly.
+    np.testing.assert_allclose(budget(np.eye(len(CAMERA_PARAMS))).cov_camera, diag.cov_camera, rtol=1e-12,
+                               atol=1e-20)
+
+
+@pytest.mark.parametrize("matrix, why", [
+    (np.eye(3), "8x8"),
+    (np.full((8, 8), np.nan), "finite"),
+    (np.eye(8) + np.triu(np.full((8, 8), 0.1), 1), "symmetric"),
+    (2 * np.eye(8), "unit diagonal"),
+    (np.eye(8) - 0.9 * (np.ones((8, 8)) - np.eye(8)), "negative eigenvalue"),
+    ("abc", "matrix of numbers|8x8"),
+])
+def test_bad_camera_correlation_raises(matrix, why):
+    with pytest.raises(UncertaintyInputError, match=why):
+        InputUncertainty(Camera.default(), BALL_RADIUS, {"fx": 0.1}, camera_correlation=matrix)
+
+
+def test_camera_report_correlation_is_read_and_checked(tmp_path):
+    from calibration.uncertainty import CAMERA_PARAMS, camera_correlation_from_report
+
+    path = _report_file(tmp_path)
+    assert camera_correlation_from_report(path) is None  # an older report: diagonal
+    names = [*CAMERA_PARAMS, "k3"]
+    full = np.eye(9)
+    full[0, 1] = full[1, 0] = 0.9
+    report = json.loads(path.read_text())
+    report["correlation"] = {"names": names, "matrix": full.tolist()}
+    path.write_text(json.dumps(report))
+    np.testing.assert_array_equal(camera_correlation_from_report(path), full[:8, :8])
+    report["correlation"] = {"names": names[:4], "matrix": np.eye(4).tolist()}
+    path.write_text(json.dumps(report))
+    with pytest.raises(UncertaintyInputError, match="correlation must hold"):
+        camera_correlation_from_report(path)

@@ -57,11 +57,13 @@ def test_reproduce_chain_hands_on_only_what_the_software_knows(tmp_path, monkeyp
     fitted = replace(TRUTH.camera, fx=TRUTH.camera.fx - 0.03, cx=TRUTH.camera.cx - 0.2)  # a chessboard fit
     # Standard deviations of calibrate-camera's size (px; k1, k2, p1, p2 dimensionless).
     std = dict(zip(CAMERA_PARAMS, (0.08, 0.08, 0.11, 0.08, 3e-4, 1e-3, 3e-5, 4e-5), strict=True))
+    rho = np.eye(len(CAMERA_PARAMS))
+    rho[0, 1] = rho[1, 0] = 0.98
     calls: dict = {}
 
     def fake_camera_calibration(config):
         calls["camera_config"] = config
-        return SimpleNamespace(camera=fitted, fit=SimpleNamespace(std=std),
+        return SimpleNamespace(camera=fitted, fit=SimpleNamespace(std=std), correlation=rho,
                                report={"rms_reprojection_px": 0.04})
 
     real_calibrate = reproduce_mod.calibrate
@@ -92,7 +94,7 @@ def test_reproduce_chain_hands_on_only_what_the_software_knows(tmp_path, monkeyp
     assert radius != TRUTH.ball_radius and abs(radius - TRUTH.ball_radius) < 5 * MICROMETER_STD
     assert cal.identify == ("mount-rotation",)
     # What the camera fit and the reading leave uncertain is propagated.
-    assert cal.camera_std == std and cal.radius_std == MICROMETER_STD
+    assert cal.camera_std == std and cal.camera_correlation is rho and cal.radius_std == MICROMETER_STD
     mount = calls["run"].mount_rotation
     assert mount is not None and mount != TRUTH.mount_rotation
     jobs = {j.label: j for j in calls["jobs"]}

@@ -3,7 +3,8 @@
 The regression test runs on a robot built 10x worse than Table 1's (``--error-scale
 10``): at Table-1 size the visual servo's first-order cancellation of kinematic
 errors leaves a TIP penalty of only ~1-2 % for nominal parameters, below the
-spread of short trials (see README, "Table 2"); at 10x it is ~15 %, measured.
+spread of short trials (see README, "Table 2"); at 10x it is ~20 %, measured. It runs
+the default measurement chain (chessboard camera, micrometer radius, mount rotation identified).
 """
 
 import json
@@ -36,14 +37,16 @@ def test_calibrated_beats_nominal_and_oracle_is_not_worse(short_run):
     table = json.loads((short_run / "table2.json").read_text())
     assert set(table["aggregate"]) >= {"nominal", "calibrated", "as_built"}
     agg = table["aggregate"]
-    # Measured on this short run over seeds 0-5: +18 % to +29 % in aggregate, per trajectory
-    # +9 % to +35 %. 8 % leaves room for the spread of 4 s trials.
+    # Measured on this short run (the chain) over seeds 0-5: +21.7 % to +26.4 % in aggregate, per
+    # trajectory +19.4 % to +28.3 % (idealised run, --no-chain: +18 % to +29 %, per trajectory
+    # +9 % to +35 %). 8 % leaves room for the spread of 4 s trials.
     assert agg["calibrated"] < 0.92 * agg["nominal"]
     assert agg["as_built"] < 0.92 * agg["nominal"]
     for name, row in table["trajectories"].items():
         assert row["calibrated"] < row["nominal"], name
     # The calibrated set is within ~0.01 mm of the truth, so oracle and calibrated trials differ
-    # by trial noise only: oracle/calibrated measured 0.958-1.019 over seeds 0-5.
+    # by trial noise only: oracle/calibrated measured 0.980-1.012 over seeds 0-5 (--no-chain
+    # 0.958-1.019).
     assert agg["as_built"] <= 1.10 * agg["calibrated"]
 
 
