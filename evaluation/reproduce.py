@@ -194,7 +194,7 @@ class ReproduceConfig:
     def settings_dict(self) -> dict:
         """The settings as recorded in ``table2.json`` (the robot by its label)."""
         chain = ("camera", "ball_radius", "radius_std", "camera_std", "camera_correlation", "identify",
-             "camera_views")
+                 "camera_views")
         out = {f.name: getattr(self, f.name) for f in fields(self)
                if f.name not in ("robot", "robot_label", *chain)}
         out["trajectories"] = list(self.trajectories)
@@ -203,6 +203,8 @@ class ReproduceConfig:
             out.update(camera=self.camera.as_dict() if isinstance(self.camera, Camera) else self.camera,
                        ball_radius=self.ball_radius, radius_std=self.radius_std,
                        camera_std=self.camera_std,
+                       camera_correlation=None if self.camera_correlation is None
+                       else np.asarray(self.camera_correlation).tolist(),
                        identify=list(self.identify),
                        camera_views=self.camera_views)
         return out
