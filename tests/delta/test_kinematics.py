@@ -99,3 +99,21 @@ def test_fk_then_ik_property(q):
     except UnreachablePoseError:
         return
     np.testing.assert_allclose(ik(params, P), q, atol=1e-9)
+
+
+@settings(max_examples=30, deadline=None)
+@given(scale=st.floats(0.5, 2.0), seed=st.integers(0, 2**32 - 1))
+def test_a_common_scale_of_every_length_leaves_the_joint_angles_unchanged(scale, seed):
+    """Why the ball radius must be measured: a robot with every length scaled by s reaches s*P
+    with the same joint angles, and a ball of radius s*R seen from s times farther looks the
+    same, so neither readings nor images can tell the scale (README, camera sensitivity)."""
+    from dataclasses import replace
+
+    p = DeltaParams.table1()
+    scaled = replace(p, a=p.a * scale, b=p.b * scale, h=p.h * scale, H=p.H * scale)
+    P = sample_workspace(p, np.random.default_rng(seed), 20)
+    q = ik(p, P)
+    # Tolerance: fk solves a quadratic per pose; 1e-12 m is ~1e4 ulps of 1 m, far below any
+    # physical effect and above the solver's rounding.
+    np.testing.assert_allclose(fk(scaled, q), scale * P, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ik(scaled, scale * P), q, rtol=0, atol=1e-10)
