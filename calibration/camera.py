@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from calibration.errors import CalibrationError
+from calibration.saddle import refine_saddles
 from delta.camera import Camera
 
 #: cornerSubPix half window (px): an 13x13 window fits inside a square seen
@@ -51,7 +52,7 @@ def detect_corners(image: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
     corners = np.ascontiguousarray(corners, dtype=np.float32)
     w = SUBPIX_HALF_WINDOW
     corners = cv2.cornerSubPix(img, corners, (w, w), (-1, -1), _SUBPIX_CRITERIA)
-    return corners.reshape(-1, 2).astype(float), None
+    return refine_saddles(img, corners.reshape(-1, 2)), None
 
 
 @dataclass(frozen=True, eq=False)
