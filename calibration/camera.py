@@ -20,9 +20,8 @@ from calibration.errors import CalibrationError
 from calibration.saddle import refine_saddles
 from delta.camera import Camera
 
-#: cornerSubPix half window (px): an 13x13 window fits inside a square seen
-#: at 0.6 m and 35 degrees of tilt (>= 20 px), and a wider window averages
-#: more noise (measured on noiseless renders: 0.02-0.03 px RMS detector bias).
+#: cornerSubPix half window (px), the start of the symmetry fit: an 13x13 window fits
+#: inside a square seen at 0.6 m and 35 degrees of tilt (>= 20 px).
 SUBPIX_HALF_WINDOW = 6
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-5)
 #: A view whose reprojection RMS exceeds this many times the median is refused.
@@ -40,8 +39,19 @@ class CameraCalibrationError(CalibrationError):
     """Too few usable views, or a calibration that failed."""
 
 
-def detect_corners(image: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndarray | None, str | None]:
-    """The board's inner corners (px, shape (n, 2), OpenCV order) in a grey image, or (None, why)."""
+def detect_corners(image: np.ndarray, pattern: tuple[int, int], frames: np.ndarray | None = None,
+                   lens: Camera | None = None) -> tuple[np.ndarray | None, str | None]:
+    """The board's inner corners (px, shape (n, 2), OpenCV order) in a grey image, or (None, why).
+
+    ``findChessboardCorners`` and ``cornerSubPix`` on ``image`` give each
+    corner to ~0.02 px; :func:`calibration.saddle.refine_saddles` then moves
+    it to the image's centre of point symmetry (~0.003 px plus noise). With
+    ``frames`` (shape (k, H, W): k grey frames of the same static view, e.g.
+    ``image`` and the frames after it), the symmetry fit runs on their mean:
+    read noise averages down as 1/sqrt(k). ``lens``: the camera model (an
+    estimate, e.g. the datasheet) whose distortion the symmetry fit undoes
+    locally (see :func:`~calibration.saddle.refine_saddles`).
+    """
     img = np.asarray(image)
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
@@ -52,7 +62,13 @@ def detect_corners(image: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
     corners = np.ascontiguousarray(corners, dtype=np.float32)
     w = SUBPIX_HALF_WINDOW
     corners = cv2.cornerSubPix(img, corners, (w, w), (-1, -1), _SUBPIX_CRITERIA)
-    return refine_saddles(img, corners.reshape(-1, 2)), None
+    if frames is not None:
+        stack = np.asarray(frames)
+        if stack.ndim != 3 or stack.shape[1:] != img.shape:
+            raise CameraCalibrationError(f"frames must have shape (k, {img.shape[0]}, {img.shape[1]}), "
+                                         f"got {stack.shape}")
+        img = stack.mean(axis=0)
+    return refine_saddles(img, corners.reshape(-1, 2), lens=lens), None
 
 
 @dataclass(frozen=True, eq=False)

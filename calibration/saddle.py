@@ -24,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import map_coordinates, spline_filter
 
+from delta.camera import Camera
+
 #: Half width of the symmetry window (px): an 17x17 window stays inside the four
 #: squares around a corner for squares >= 18 px (the views of calibrate-camera: >= 20 px).
 SADDLE_HALF_WINDOW = 8
@@ -34,21 +36,33 @@ MAX_ITERATIONS = 10
 _H = 0.05
 
 
-def refine_saddles(image: np.ndarray, corners: np.ndarray, half: int = SADDLE_HALF_WINDOW) -> np.ndarray:
+def refine_saddles(image: np.ndarray, corners: np.ndarray, half: int = SADDLE_HALF_WINDOW,
+                   lens: Camera | None = None) -> np.ndarray:
     """Corners (px, shape (n, 2)) moved to the centre of point symmetry of ``image`` near each.
 
     ``image`` is a grey image (any real dtype, (H, W)); ``corners`` the
     starting estimates, within ~1 px. Returns a new (n, 2) float array.
+
+    ``lens``: a camera model (an estimate: the datasheet, a previous fit)
+    whose distortion is undone locally: the symmetry is sought in ideal
+    (undistorted) pixels, the image sampled at their distorted positions. The
+    distortion's change of magnification across the window otherwise breaks
+    the symmetry: an inward radial bias of ~0.002 px at 250 px from the
+    centre for k1 = -0.13 (noiseless renders); the lens' own error leaves a
+    fraction of it in proportion.
     """
     coef = spline_filter(np.asarray(image, np.float64), order=3)
     c = np.asarray(corners, float).reshape(-1, 2).copy()
+    if lens is not None:
+        c = lens.undistort_pixels(c)
+    warp = (lambda p: p) if lens is None else lens.distort_pixels
     r = np.arange(-half, half + 1, dtype=float)
     dv, du = np.meshgrid(r, r, indexing="ij")
     one_of_each_pair = (du > 0) | ((du == 0) & (dv > 0))
     d = np.stack([du[one_of_each_pair], dv[one_of_each_pair]], axis=-1)  # (m, 2)
 
     def sample(points: np.ndarray) -> np.ndarray:
-        p = points.reshape(-1, 2)
+        p = warp(points.reshape(-1, 2))
         return map_coordinates(coef, [p[:, 1], p[:, 0]], order=3, prefilter=False,
                                mode="nearest").reshape(points.shape[:-1])
 
@@ -64,4 +78,4 @@ def refine_saddles(image: np.ndarray, corners: np.ndarray, half: int = SADDLE_HA
         c -= step
         if np.abs(step).max() < STEP_TOLERANCE:
             break
-    return c
+    return warp(c)

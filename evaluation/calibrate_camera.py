@@ -46,6 +46,9 @@ PLACEMENTS = ((0.0, 0.0, 5.0), (30.0, 0.0, -10.0), (-30.0, 0.0, 15.0), (0.0, 30.
 #: Where the board's corner grid is centred (m, robot frame): under the workspace centre.
 BOARD_CENTRE = (0.0, 0.0, 1.40)
 MAX_VIEWS = 500
+#: Frames averaged per view (default) and at most: read noise on a corner falls as
+#: 1/sqrt(frames) down to the symmetry fit's own ~0.003 px; 4 frames take 33 ms on the robot.
+DEFAULT_FRAMES, MAX_FRAMES = 4, 64
 
 
 class CameraCalibrationConfigError(RobotenisError):
@@ -76,6 +79,9 @@ class CameraCalibrationConfig:
         corners cover the image (distortion is largest at the edges).
     noise_sigma : float
         Sensor read noise (grey levels), as the ball's frames.
+    frames : int
+        Frames grabbed per view (the platform settled, 1/120 s apart); the
+        corners' symmetry fit runs on their mean.
     """
 
     robot: AsBuilt = field(default_factory=AsBuilt)
@@ -88,6 +94,7 @@ class CameraCalibrationConfig:
     lateral: float = 0.07
     noise_sigma: float = NOISE_SIGMA
     flags: int = DEFAULT_FLAGS
+    frames: int = DEFAULT_FRAMES
 
     def __post_init__(self) -> None:
         if not isinstance(self.views, int) or not 2 <= self.views * len(PLACEMENTS) <= MAX_VIEWS:
@@ -98,6 +105,9 @@ class CameraCalibrationConfig:
         if not (0.1 <= lo < hi <= 2.0):
             raise CameraCalibrationConfigError(f"depth range must satisfy 0.1 <= LO < HI <= 2 m, got "
                                                f"{lo} {hi}")
+        if not (isinstance(self.frames, int) and 1 <= self.frames <= MAX_FRAMES):
+            raise CameraCalibrationConfigError(f"frames per view must be an integer in [1, {MAX_FRAMES}], "
+                                               f"got {self.frames!r}")
         if not (math.isfinite(self.lateral) and 0 <= self.lateral <= 0.5):
             raise CameraCalibrationConfigError(f"lateral offset must lie in [0, 0.5] m, got {self.lateral}")
 
@@ -160,10 +170,10 @@ def calibrate_camera(config: CameraCalibrationConfig) -> CameraCalibrationRun:
         t_wb = centre - R_wb @ board.centre
         P = fk(truth.params, q)  # the platform as built (it only translates)
         ta = time.perf_counter()
-        image = render_board(truth.camera, board, mount.R_robot_cam, P + mount.offset, R_wb, t_wb,
-                             noise_rng, config.noise_sigma)
+        frames = render_board(truth.camera, board, mount.R_robot_cam, P + mount.offset, R_wb, t_wb,
+                              noise_rng, config.noise_sigma, frames=config.frames)
         tb = time.perf_counter()
-        corners, why = detect_corners(image, board.inner)
+        corners, why = detect_corners(frames[0], board.inner, frames=frames, lens=config.datasheet)
         t_render += tb - ta
         t_detect += time.perf_counter() - tb
         views.append(corners)
@@ -198,7 +208,8 @@ def _report(config: CameraCalibrationConfig, fit: CameraFit, n_views: int) -> di
                      "board": {"inner_corners": list(config.board.inner),
                                "square_m": config.board.square},
                      "depth_range_m": list(config.depth_range), "lateral_m": config.lateral,
-                     "noise_sigma": config.noise_sigma, "k3": "fixed at the datasheet value"},
+                     "noise_sigma": config.noise_sigma, "frames_per_view": config.frames,
+                     "k3": "fixed at the datasheet value"},
         "note": "truth, error and error_over_std are scoring (simulation only); the calibration "
                 "itself saw only the images, the board geometry and the datasheet camera",
     }

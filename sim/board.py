@@ -157,12 +157,19 @@ def board_brightness(camera: Camera, board: Chessboard, R_world_cam: np.ndarray,
 
 def render_board(camera: Camera, board: Chessboard, R_world_cam, t_world_cam, R_world_board,
                  t_world_board, rng: np.random.Generator | None,
-                 noise_sigma: float = NOISE_SIGMA) -> np.ndarray:
+                 noise_sigma: float = NOISE_SIGMA, frames: int | None = None) -> np.ndarray:
     """The sensor image (uint8 grey, (height, width)) of the board, with read noise from ``rng``.
 
     See :func:`board_brightness`; ``rng`` None gives the noiseless image.
+    ``frames`` = n: n successive frames of the same (static) scene, shape
+    (n, height, width), each with its own read noise (the brightness is
+    computed once).
     """
     brightness = board_brightness(camera, board, R_world_cam, t_world_cam, R_world_board, t_world_board)
     sensor = SensorModel(noise_sigma, DARK_LEVEL, LIGHT_LEVEL)
     full = tuple(slice(0, n) for n in brightness.shape)
-    return sensor.grey(brightness.shape, full, brightness, rng)
+    if frames is None:
+        return sensor.grey(brightness.shape, full, brightness, rng)
+    if not (isinstance(frames, int) and frames >= 1):
+        raise RenderError(f"frames must be a positive integer, got {frames!r}")
+    return np.stack([sensor.grey(brightness.shape, full, brightness, rng) for _ in range(frames)])

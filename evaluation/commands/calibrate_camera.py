@@ -17,7 +17,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from evaluation.calibrate_camera import MAX_VIEWS, PLACEMENTS, CameraCalibrationConfig, calibrate_camera
+from evaluation.calibrate_camera import (
+    DEFAULT_FRAMES,
+    MAX_FRAMES,
+    MAX_VIEWS,
+    PLACEMENTS,
+    CameraCalibrationConfig,
+    calibrate_camera,
+)
 from evaluation.commands.common import (
     OutputDir,
     add_force_option,
@@ -44,6 +51,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--views", type=int_in_range(1, n_max), default=8,
                    help=f"views per board placement ({len(PLACEMENTS)} placements), 1-{n_max} "
                         "(default: 8)")
+    p.add_argument("--frames", type=int_in_range(1, MAX_FRAMES), default=DEFAULT_FRAMES,
+                   help=f"frames grabbed per view and averaged for the corners' sub-pixel fit, "
+                        f"1-{MAX_FRAMES} (default: {DEFAULT_FRAMES})")
     add_seed_option(p)
     p.add_argument("--out", type=Path, default=Path("camera_out"), metavar="DIR",
                    help="output directory (default: camera_out)")
@@ -53,7 +63,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     config = CameraCalibrationConfig(robot=load_as_built(args.robot), nominal=load_params(args.nominal),
-                                     views=args.views, seed=args.seed)
+                                     views=args.views, frames=args.frames, seed=args.seed)
     output = OutputDir(args.out, OUTPUTS, args.force, "calibrate-camera")  # checked before the work
     run_ = calibrate_camera(config)
     with output as stage:
