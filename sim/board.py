@@ -25,10 +25,11 @@ Cost: ~40 ms for a 640x480 frame (after a one-off ~0.3 s map per camera).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import gaussian_filter
+from scipy.special import ndtr
 
 from delta.camera import Camera
 from sim.errors import RenderError
@@ -42,6 +43,10 @@ BLUR_SIGMA = 1.0
 DARK_LEVEL, LIGHT_LEVEL = 30.0, 210.0
 #: Brightness of what lies beyond the plate (0 = dark squares' level, 1 = white).
 BACKDROP = 0.17
+
+#: Cap on the blur along a board axis (squares): beyond, a square spans < 4 px (no corner is
+#: found there) and the edge sum of :func:`_smooth` would need more terms.
+_MAX_SIGMA_SQUARES = 0.3
 
 _RAY_MAPS: dict[Camera, np.ndarray] = {}
 
@@ -94,21 +99,39 @@ def ray_map(camera: Camera) -> np.ndarray:
     return m
 
 
-def _triangle(s: np.ndarray) -> np.ndarray:
-    """Antiderivative of the square wave (-1)^floor(s) (one square = 1): 0 at even integers."""
-    return 1.0 - np.abs(np.mod(s, 2.0) - 1.0)
+def _jump(k: np.ndarray, lo: float, hi: float, wave: bool) -> np.ndarray:
+    """The step of the function at edge ``k`` (see :func:`_smooth`): +1 at lo, its drop at hi."""
+    if not wave:
+        return np.where(k == lo, 1.0, np.where(k == hi, -1.0, 0.0))
+    sign = 1.0 - 2.0 * np.mod(k, 2.0)  # (-1)^k
+    step = np.where(k == lo, 1.0, np.where(k == hi, sign, 2.0 * sign))
+    return np.where((k >= lo) & (k <= hi), step, 0.0)
 
 
-def _box(s: np.ndarray, w: np.ndarray, lo: float, hi: float, wave: bool) -> np.ndarray:
-    """The box filter over [s - w/2, s + w/2] of 1 (or the square wave) on [lo, hi], 0 outside.
+def _smooth(s: np.ndarray, sigma: np.ndarray, lo: float, hi: float, wave: bool) -> np.ndarray:
+    """The Gaussian filter (std ``sigma``) of 1 (or of the square wave) on [lo, hi], 0 outside.
 
-    Exact, from the antiderivative: (F(s + w/2) - F(s - w/2)) / w.
+    Coordinates in squares; the square wave is ``(-1)^floor(s)``, with edges
+    at the integers (``lo``, ``hi`` are integers then). The exact step
+    function plus, near an edge (within 8 sigma), the Gaussian's rounding of
+    the nearest edge and of its two neighbours; what it leaves out is below
+    Phi(-8), or Phi(-1.5 / sigma) for the neighbours' neighbours (nil for the
+    ``sigma`` <= :data:`_MAX_SIGMA_SQUARES` it is called with).
     """
-    w = np.maximum(w, 1e-9)
-    a, b = np.clip(s - w / 2, lo, hi), np.clip(s + w / 2, lo, hi)
+    out = ((s >= lo) & (s < hi)).astype(float)
     if wave:
-        return (_triangle(b) - _triangle(a)) / w
-    return (b - a) / w
+        out *= 1.0 - 2.0 * np.mod(np.floor(s), 2.0)
+        nearest = np.round(s)
+    else:
+        nearest = np.where(np.abs(s - lo) < np.abs(s - hi), lo, hi)
+    near = np.nonzero(np.abs(s - nearest) < 8.0 * sigma)
+    sn, gn, kn = s[near], sigma[near], nearest[near]
+    fix = np.zeros_like(sn)
+    for off in ((-1.0, 0.0, 1.0) if wave else (0.0,)):
+        k = kn + off
+        fix += _jump(k, lo, hi, wave) * (ndtr((sn - k) / gn) - (sn >= k))
+    out[near] += fix
+    return out
 
 
 def board_brightness(camera: Camera, board: Chessboard, R_world_cam: np.ndarray, t_world_cam: np.ndarray,
@@ -140,19 +163,20 @@ def board_brightness(camera: Camera, board: Chessboard, R_world_cam: np.ndarray,
     sq = board.square
     s = (o[0] + lam * d[..., 0]) / sq  # board coordinates in squares
     t = (o[1] + lam * d[..., 1]) / sq
-    # The pixel's footprint along each board axis (squares), from the neighbouring pixels.
-    ws = np.abs(np.gradient(s, axis=1)) + np.abs(np.gradient(s, axis=0))
-    wt = np.abs(np.gradient(t, axis=1)) + np.abs(np.gradient(t, axis=0))
+    # The blur (lens PSF and pixel box as one Gaussian, px) along each board axis (squares):
+    # the marginal of the image-space Gaussian mapped through the local Jacobian.
+    k = math.sqrt(BLUR_SIGMA**2 + 1.0 / 12.0)
+    ws = np.minimum(k * np.hypot(np.gradient(s, axis=1), np.gradient(s, axis=0)), _MAX_SIGMA_SQUARES)
+    wt = np.minimum(k * np.hypot(np.gradient(t, axis=1), np.gradient(t, axis=0)), _MAX_SIGMA_SQUARES)
     c, r = board.inner
     # Squares on [0, c + 1] x [0, r + 1] in these shifted coordinates; the plate m beyond.
     s, t, m = s + 1.0, t + 1.0, board.margin / sq
-    plate = _box(s, ws, -m, c + 1 + m, False) * _box(t, wt, -m, r + 1 + m, False) * hit
+    plate = _smooth(s, ws, -m, c + 1 + m, False) * _smooth(t, wt, -m, r + 1 + m, False) * hit
     # Dark squares where (-1)^floor(s) (-1)^floor(t) = -1: indicator (in - wave_s wave_t) / 2,
     # separable, so its box filter is the product of the per-axis box filters.
-    dark = 0.5 * (_box(s, ws, 0, c + 1, False) * _box(t, wt, 0, r + 1, False)
-                  - _box(s, ws, 0, c + 1, True) * _box(t, wt, 0, r + 1, True)) * hit
-    value = BACKDROP + (1.0 - BACKDROP) * plate - dark
-    return gaussian_filter(value, BLUR_SIGMA, mode="nearest").astype(np.float32)
+    dark = 0.5 * (_smooth(s, ws, 0, c + 1, False) * _smooth(t, wt, 0, r + 1, False)
+                  - _smooth(s, ws, 0, c + 1, True) * _smooth(t, wt, 0, r + 1, True)) * hit
+    return (BACKDROP + (1.0 - BACKDROP) * plate - dark).astype(np.float32)
 
 
 def render_board(camera: Camera, board: Chessboard, R_world_cam, t_world_cam, R_world_board,
