@@ -46,9 +46,14 @@ PLACEMENTS = ((0.0, 0.0, 5.0), (30.0, 0.0, -10.0), (-30.0, 0.0, 15.0), (0.0, 30.
 #: Where the board's corner grid is centred (m, robot frame): under the workspace centre.
 BOARD_CENTRE = (0.0, 0.0, 1.40)
 MAX_VIEWS = 500
-#: Frames averaged per view (default) and at most: read noise on a corner falls as
-#: 1/sqrt(frames) down to the symmetry fit's own ~0.003 px; 4 frames take 33 ms on the robot.
-DEFAULT_FRAMES, MAX_FRAMES = 4, 64
+#: Views per placement by default: 80 views in all (~15 s with 16 frames each). Measured
+#: (seeds 0-2, calibrate 200 poses x 100 images): 40 views leave 0.05-0.11 mm held-out RMS,
+#: 80 views 0.02-0.06 mm, as the true camera gives (0.01-0.07 mm); docs/ARCHITECTURE.md.
+DEFAULT_VIEWS = 16
+#: Frames averaged per view (default) and at most: a corner's read-noise error (0.0075 px
+#: in one frame) falls as 1/sqrt(frames) towards the symmetry fit's own 0.001 px floor;
+#: 16 frames take 0.13 s on the robot (120 Hz), once the platform has settled.
+DEFAULT_FRAMES, MAX_FRAMES = 16, 64
 
 
 class CameraCalibrationConfigError(RobotenisError):
@@ -87,7 +92,7 @@ class CameraCalibrationConfig:
     robot: AsBuilt = field(default_factory=AsBuilt)
     nominal: DeltaParams = field(default_factory=DeltaParams.nominal)
     datasheet: Camera = field(default_factory=Camera.default)
-    views: int = 8
+    views: int = DEFAULT_VIEWS
     seed: int = 0
     board: Chessboard = field(default_factory=Chessboard)
     depth_range: tuple[float, float] = (0.36, 0.52)

@@ -47,7 +47,7 @@ from delta.errors import RobotenisError
 from delta.jsonio import write_json
 from delta.params import DeltaParams, scale_errors
 from evaluation.calibrate import IDENTIFY, MAX_IMAGES, MAX_POSES, MAX_WORKERS, CalibrateConfig, calibrate
-from evaluation.calibrate_camera import CameraCalibrationConfig, calibrate_camera
+from evaluation.calibrate_camera import DEFAULT_VIEWS, CameraCalibrationConfig, calibrate_camera
 from evaluation.experiment import TrialResult, resolve_trajectory, run_trial
 from evaluation.figures import plot_errors, plot_tip
 from evaluation.outputs import OutputDir
@@ -115,7 +115,7 @@ class ReproduceConfig:
     camera: str | Camera = "datasheet"
     ball_radius: float | None = None
     identify: tuple[str, ...] = ()
-    camera_views: int = 8
+    camera_views: int = DEFAULT_VIEWS
 
     @classmethod
     def quick(cls, **overrides) -> ReproduceConfig:

@@ -2,7 +2,9 @@
 
 The in-hand camera of the as-built robot ``--robot`` sees a printed chessboard
 laid down in five placements (flat and tilted 30 degrees four ways) from
-``--views`` robot poses each; OpenCV finds the corners and calibrates the
+``--views`` robot poses each, grabbing ``--frames`` frames at each pose;
+OpenCV finds the corners (refined to the image's centre of point symmetry on
+the mean of the frames, :mod:`calibration.saddle`) and calibrates the
 intrinsics and distortion (k3 held at 0), starting from the datasheet camera.
 
 Writes to ``--out DIR``: ``camera.json`` (a camera file: exactly the fields
@@ -19,6 +21,7 @@ from pathlib import Path
 
 from evaluation.calibrate_camera import (
     DEFAULT_FRAMES,
+    DEFAULT_VIEWS,
     MAX_FRAMES,
     MAX_VIEWS,
     PLACEMENTS,
@@ -48,9 +51,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--nominal", default="nominal", metavar="FILE.json|nominal",
                    help="the kinematics the poses are planned with (default: nominal)")
     n_max = MAX_VIEWS // len(PLACEMENTS)
-    p.add_argument("--views", type=int_in_range(1, n_max), default=8,
-                   help=f"views per board placement ({len(PLACEMENTS)} placements), 1-{n_max} "
-                        "(default: 8)")
+    p.add_argument("--views", type=int_in_range(1, n_max), default=DEFAULT_VIEWS,
+                   help=f"robot poses (views) per board placement ({len(PLACEMENTS)} placements), "
+                        f"1-{n_max} (default: {DEFAULT_VIEWS})")
     p.add_argument("--frames", type=int_in_range(1, MAX_FRAMES), default=DEFAULT_FRAMES,
                    help=f"frames grabbed per view and averaged for the corners' sub-pixel fit, "
                         f"1-{MAX_FRAMES} (default: {DEFAULT_FRAMES})")

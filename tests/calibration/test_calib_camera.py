@@ -14,6 +14,7 @@ from delta.camera import Camera
 from sim.board import Chessboard, render_board
 
 BOARD = Chessboard()
+DATASHEET = Camera.default()
 
 
 def _pose(angles_deg, cam_xyz):
@@ -22,22 +23,60 @@ def _pose(angles_deg, cam_xyz):
     return np.eye(3), np.asarray(cam_xyz, float), R_wb, t_wb
 
 
-@pytest.mark.parametrize("angles, cam", [((25, -10, 17), (0.02, -0.01, 0.95)),
-                                         ((0, 30, 0), (-0.1, 0.05, 0.9)),
-                                         ((0, 0, 5), (0.05, 0.04, 1.0))])
-def test_corners_found_where_the_true_projection_puts_them(angles, cam):
+POSES = [((25, -10, 17), (0.02, -0.01, 0.95)), ((0, 30, 0), (-0.1, 0.05, 0.9)),
+         ((0, 0, 5), (0.05, 0.04, 1.0)), ((30, 0, 0), (0.1, -0.08, 0.97))]
+
+
+def _detection_error(angles, cam, rng, frames=None, lens=DATASHEET):
+    """Detected minus as-built-projected corners (px, (n, 2)), and the corners' image radius (px)."""
     R_wc, t_wc, R_wb, t_wb = _pose(angles, cam)
-    image = render_board(AS_BUILT_CAMERA, BOARD, R_wc, t_wc, R_wb, t_wb, np.random.default_rng(3))
-    corners, why = detect_corners(image, BOARD.inner)
+    image = render_board(AS_BUILT_CAMERA, BOARD, R_wc, t_wc, R_wb, t_wb, rng, frames=frames)
+    first = image if frames is None else image[0]
+    corners, why = detect_corners(first, BOARD.inner, frames=None if frames is None else image, lens=lens)
     assert why is None
     P = (BOARD.corners() @ R_wb.T + t_wb - t_wc) @ R_wc
     uv = AS_BUILT_CAMERA.project(P)
     # OpenCV may number the corners from either end of an asymmetric board.
     err = min((corners - uv, corners[::-1] - uv), key=lambda e: np.abs(e).max())
-    # Measured: 0.02-0.04 px RMS (cornerSubPix's bias on a 1 px blurred saddle, plus
-    # noise sigma 2.5 on a 180-level contrast); 0.15 px max leaves 2x margin.
-    assert np.abs(err).max() < 0.15
-    assert np.sqrt(np.mean(err**2)) < 0.06
+    return err, uv - [AS_BUILT_CAMERA.cx, AS_BUILT_CAMERA.cy]
+
+
+def _rms(err):
+    return float(np.sqrt(np.mean(err**2)))
+
+
+@pytest.mark.parametrize("angles, cam", POSES)
+def test_corners_found_where_the_true_projection_puts_them(angles, cam):
+    # Noiseless: what is left is the symmetry fit's own error (pixel phase, the lens undone
+    # with the datasheet's, not the true, distortion): measured 0.0009-0.0012 px RMS, 0.005 max.
+    err, _ = _detection_error(angles, cam, None)
+    assert _rms(err) < 0.002 and np.abs(err).max() < 0.008
+    # One noisy frame (sigma 2.5 grey levels on a 180-level contrast): measured 0.007-0.008 px
+    # RMS, 0.03 max; 16 frames averaged: 0.002 px RMS, 0.007 max (noise / 4 over the floor).
+    err, _ = _detection_error(angles, cam, np.random.default_rng(3))
+    assert _rms(err) < 0.012 and np.abs(err).max() < 0.045
+    err, _ = _detection_error(angles, cam, np.random.default_rng(3), frames=16)
+    assert _rms(err) < 0.003 and np.abs(err).max() < 0.01
+
+
+@pytest.mark.parametrize("angles, cam", POSES[1:])
+def test_undoing_the_lens_removes_the_radial_corner_bias(angles, cam):
+    # Barrel distortion shrinks the image outwards, so a corner's neighbourhood is not
+    # point-symmetric: the raw symmetry fit pulls corners 100-300 px off-axis inwards by
+    # 0.001-0.002 px (noiseless), a bias of k1, k2; undoing the datasheet lens leaves < 0.0006.
+    def radial_mean(lens):
+        err, d = _detection_error(angles, cam, None, lens=lens)
+        return float(np.mean(np.sum(err * d, axis=1) / np.linalg.norm(d, axis=1)))
+
+    assert radial_mean(None) < -0.0008
+    assert abs(radial_mean(DATASHEET)) < 0.0006
+
+
+def test_frames_of_another_size_are_refused():
+    R_wc, t_wc, R_wb, t_wb = _pose((0, 0, 5), (0.05, 0.04, 1.0))
+    image = render_board(AS_BUILT_CAMERA, BOARD, R_wc, t_wc, R_wb, t_wb, None)
+    with pytest.raises(CameraCalibrationError, match="frames must have shape"):
+        detect_corners(image, BOARD.inner, frames=np.zeros((2, 480, 630)))
 
 
 def test_board_out_of_view_is_reported_not_guessed():
@@ -83,7 +122,8 @@ def test_calibrate_camera_workflow_meets_its_figures():
 
     run = calibrate_camera(CameraCalibrationConfig(views=6, seed=1))
     rep = run.report
-    assert rep["rms_reprojection_px"] < 0.1
+    # 16 frames per view: the corners' noise 0.002 px RMS, the reprojection RMS 0.0025 px.
+    assert rep["rms_reprojection_px"] < 0.005 and rep["settings"]["frames_per_view"] == 16
     for name in ("fx", "fy", "cx", "cy"):
         row = rep["parameters"][name]
         assert abs(row["error"]) <= 3 * row["std"], (name, row)
