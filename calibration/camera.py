@@ -3,7 +3,8 @@
 The onboard half of ``robotenis calibrate-camera``: it sees only images and
 the board's printed geometry (inner corners, square size), never the true
 camera. :func:`detect_corners` finds the inner corners
-(``findChessboardCorners`` then ``cornerSubPix``); :func:`calibrate_views`
+(``findChessboardCorners``, ``cornerSubPix``, then the image's centre of point
+symmetry about each, :mod:`calibration.saddle`); :func:`calibrate_views`
 fits the intrinsics and Brown distortion with ``calibrateCameraExtended``
 (per-parameter standard deviations), drops views whose own reprojection RMS is
 an outlier and fits again.

@@ -7,7 +7,7 @@ cannot separate the focal length from the distance (Zhang's method needs
 several plane orientations). As on a real robot, the board is therefore laid
 down in several tilted placements (:data:`PLACEMENTS`) and, for each, the robot
 visits random poses above it (planned with the *nominal* kinematics, as the
-onboard software would).
+onboard software would) and grabs a few frames at each (:data:`DEFAULT_FRAMES`).
 
 Each view is rendered by :func:`sim.board.render_board` through the *true*
 camera (intrinsics, distortion), the true kinematics and the true mount

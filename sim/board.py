@@ -10,17 +10,21 @@ impostor (:mod:`sim.ball_conic`), the image is computed from the geometry:
 1. every sensor pixel centre is mapped to its ideal (undistorted) normalised
    coordinates through the *true* camera's Brown model (Newton inversion, one
    map per camera model), its ray intersected with the board plane;
-2. the board's brightness there is the chessboard pattern box-filtered over
-   the pixel's footprint on the board: the dark squares' indicator is
-   separable, ``(in(s) in(t) - w(s) w(t)) / 2`` with ``w`` the square wave, so
-   its box filter over the footprint's extent along each board axis is exact
-   from the antiderivatives; a box filter keeps each inner corner at the
-   saddle of the image;
-3. a Gaussian blur of :data:`BLUR_SIGMA` px (a slightly defocused lens; being
-   symmetric, it does not move the saddles), then the sensor's grey levels and
-   read noise (:class:`sim.sensor.SensorModel`) as every other frame.
+2. the board's brightness there is the chessboard pattern filtered by the
+   lens blur (Gaussian, :data:`BLUR_SIGMA` px) and the pixel's box (variance
+   1/12 px² per axis) taken as one Gaussian, carried onto the board by the
+   local Jacobian; the dark squares' indicator is separable,
+   ``(in(s) in(t) - w(s) w(t)) / 2`` with ``w`` the square wave, so each
+   factor is filtered with the Gaussian's marginal along its board axis (erf
+   edges: exact for every edge's profile, and symmetric, so each inner corner
+   stays the centre of symmetry of the image). Filtering *before* sampling
+   keeps the samples free of aliasing: filtering the sampled pattern with
+   ``gaussian_filter``, as before, left 0.003 px of pixel-phase error on the
+   corners' symmetry fit, 0.001 px now (docs/ARCHITECTURE.md);
+3. the sensor's grey levels and read noise (:class:`sim.sensor.SensorModel`)
+   as every other frame.
 
-Cost: ~40 ms for a 640x480 frame (after a one-off ~0.3 s map per camera).
+Cost: ~90 ms for a 640x480 frame (after a one-off ~0.3 s map per camera).
 """
 
 from __future__ import annotations
@@ -35,9 +39,8 @@ from delta.camera import Camera
 from sim.errors import RenderError
 from sim.sensor import NOISE_SIGMA, SensorModel
 
-#: Lens blur of the board's image (px, Gaussian sigma), like the ball's rim ramp (0.4-0.95 px):
-#: sharper, and cornerSubPix's own bias on the aliased saddle grows (0.03 px RMS at 1.0,
-#: 0.05 at 0.6, measured on noiseless renders).
+#: Lens blur of the board's image (px, Gaussian sigma), like the ball's rim ramp (0.4-0.95 px);
+#: 0.7 px gave the same calibration (docs/ARCHITECTURE.md, chessboard corners).
 BLUR_SIGMA = 1.0
 #: Grey levels of the black squares and of the white squares / plate.
 DARK_LEVEL, LIGHT_LEVEL = 30.0, 210.0
@@ -173,7 +176,7 @@ def board_brightness(camera: Camera, board: Chessboard, R_world_cam: np.ndarray,
     s, t, m = s + 1.0, t + 1.0, board.margin / sq
     plate = _smooth(s, ws, -m, c + 1 + m, False) * _smooth(t, wt, -m, r + 1 + m, False) * hit
     # Dark squares where (-1)^floor(s) (-1)^floor(t) = -1: indicator (in - wave_s wave_t) / 2,
-    # separable, so its box filter is the product of the per-axis box filters.
+    # separable, so its filter is the product of the per-axis filters.
     dark = 0.5 * (_smooth(s, ws, 0, c + 1, False) * _smooth(t, wt, 0, r + 1, False)
                   - _smooth(s, ws, 0, c + 1, True) * _smooth(t, wt, 0, r + 1, True)) * hit
     return (BACKDROP + (1.0 - BACKDROP) * plate - dark).astype(np.float32)
