@@ -48,7 +48,7 @@ from delta.errors import RobotenisError
 from delta.jsonio import write_json
 from delta.params import DeltaParams, scale_errors
 from evaluation.calibrate import IDENTIFY, MAX_IMAGES, MAX_POSES, MAX_WORKERS, CalibrateConfig, calibrate
-from evaluation.calibrate_camera import CameraCalibrationConfig, calibrate_camera
+from evaluation.calibrate_camera import DEFAULT_VIEWS, CameraCalibrationConfig, calibrate_camera
 from evaluation.experiment import TrialResult, resolve_trajectory, run_trial
 from evaluation.figures import plot_errors, plot_tip
 from evaluation.outputs import OutputDir
@@ -135,7 +135,7 @@ class ReproduceConfig:
     camera_std: dict | None = None
     camera_correlation: np.ndarray | None = field(default=None, compare=False)
     identify: tuple[str, ...] = ("mount-rotation",)
-    camera_views: int = 8
+    camera_views: int = DEFAULT_VIEWS
 
     @classmethod
     def quick(cls, **overrides) -> ReproduceConfig:

@@ -2,7 +2,9 @@
 
 The in-hand camera of the as-built robot ``--robot`` sees a printed chessboard
 laid down in five placements (flat and tilted 30 degrees four ways) from
-``--views`` robot poses each; OpenCV finds the corners and calibrates the
+``--views`` robot poses each, grabbing ``--frames`` frames at each pose;
+OpenCV finds the corners (refined to the image's centre of point symmetry on
+the mean of the frames, :mod:`calibration.saddle`) and calibrates the
 intrinsics and distortion (k3 held at 0), starting from the datasheet camera.
 
 Writes to ``--out DIR``: ``camera.json`` (a camera file: exactly the fields
@@ -17,7 +19,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from evaluation.calibrate_camera import MAX_VIEWS, PLACEMENTS, CameraCalibrationConfig, calibrate_camera
+from evaluation.calibrate_camera import (
+    DEFAULT_FRAMES,
+    DEFAULT_VIEWS,
+    MAX_FRAMES,
+    MAX_VIEWS,
+    PLACEMENTS,
+    CameraCalibrationConfig,
+    calibrate_camera,
+)
 from evaluation.commands.common import (
     OutputDir,
     add_force_option,
@@ -41,9 +51,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--nominal", default="nominal", metavar="FILE.json|nominal",
                    help="the kinematics the poses are planned with (default: nominal)")
     n_max = MAX_VIEWS // len(PLACEMENTS)
-    p.add_argument("--views", type=int_in_range(1, n_max), default=8,
-                   help=f"views per board placement ({len(PLACEMENTS)} placements), 1-{n_max} "
-                        "(default: 8)")
+    p.add_argument("--views", type=int_in_range(1, n_max), default=DEFAULT_VIEWS,
+                   help=f"robot poses (views) per board placement ({len(PLACEMENTS)} placements), "
+                        f"1-{n_max} (default: {DEFAULT_VIEWS})")
+    p.add_argument("--frames", type=int_in_range(1, MAX_FRAMES), default=DEFAULT_FRAMES,
+                   help=f"frames grabbed per view and averaged for the corners' sub-pixel fit, "
+                        f"1-{MAX_FRAMES} (default: {DEFAULT_FRAMES})")
     add_seed_option(p)
     p.add_argument("--out", type=Path, default=Path("camera_out"), metavar="DIR",
                    help="output directory (default: camera_out)")
@@ -53,7 +66,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     config = CameraCalibrationConfig(robot=load_as_built(args.robot), nominal=load_params(args.nominal),
-                                     views=args.views, seed=args.seed)
+                                     views=args.views, frames=args.frames, seed=args.seed)
     output = OutputDir(args.out, OUTPUTS, args.force, "calibrate-camera")  # checked before the work
     run_ = calibrate_camera(config)
     with output as stage:

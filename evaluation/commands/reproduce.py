@@ -8,6 +8,7 @@ from pathlib import Path
 from calibration.uncertainty import camera_correlation_from_report, camera_std_from_report
 from delta.camera import Camera
 from evaluation.calibrate import IDENTIFY, MAX_IMAGES, MAX_POSES, MAX_WORKERS
+from evaluation.calibrate_camera import DEFAULT_VIEWS
 from evaluation.commands.common import (
     add_force_option,
     add_seed_option,
@@ -60,9 +61,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="with --camera FILE.json: that camera's camera_report.json (calibrate-camera), "
                         "whose standard deviations are propagated into the kinematic calibration's "
                         "standard errors (with --camera calibrate this happens by itself)")
-    p.add_argument("--camera-views", type=int_in_range(1, 40), default=8, metavar="N",
+    p.add_argument("--camera-views", type=int_in_range(1, 40), default=DEFAULT_VIEWS, metavar="N",
                    help="with --camera calibrate: chessboard views per board placement (5 "
-                        "placements), 1-40 (default: 8)")
+                        f"placements), 1-40 (default: {DEFAULT_VIEWS})")
     p.add_argument("--ball-radius", type=_radius, default=None, metavar="R|measure|datasheet|as-built",
                    help="the ball radius the onboard software uses: R (m, as you measured it), "
                         "measure (a simulated micrometer reading of the true ball, the default), "
