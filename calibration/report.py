@@ -72,7 +72,8 @@ def build_report(
     ``truth_mount_rotation`` (rad, shape (3,)) scores an identified mount
     rotation (:attr:`CalibrationResult.mount_rotation`); default zero, the design mount.
     ``uncertainty`` (:func:`calibration.uncertainty.propagate`) adds to each
-    parameter row ``std_error_fit`` (= ``std_error``), ``std_error_camera``,
+    parameter row ``std_error_fit`` (= ``std_error`` times the square root of the
+    budget's ``fit_inflation``, see :func:`calibration.uncertainty.fit_inflation`), ``std_error_camera``,
     ``std_error_radius``, ``std_error_total`` (and ``error_over_std_total``
     with a truth), and an ``uncertainty`` section; without it the report is
     exactly as before.
@@ -161,8 +162,11 @@ def _uncertainty_section(result: CalibrationResult, u: Propagation, rows: list[d
     corr = inp.camera_correlation
     out = {
         "method": "linearised: central differences (+-1 sigma) of the whole re-measure -> increments "
-                  "-> solve chain; Sigma_total = Sigma_fit + S_cam rho S_cam^T + S_R S_R^T, S = the "
-                  "shifts per +1 sigma, rho the camera parameters' correlation",
+                  "-> solve chain; Sigma_total = c Sigma_spread + S_cam rho S_cam^T + S_R S_R^T, S = the "
+                  "shifts per +1 sigma, rho the camera parameters' correlation, c the fit inflation",
+        "fit_covariance_inflation": u.fit_inflation,
+        "fit_covariance_inflation_why": "max(1, chi^2 per dof): the spread-based covariance scaled to "
+                                        "explain the residuals (systematic pose-to-pose vision errors)",
         "camera_std": dict(inp.camera_std), "camera_std_source": inp.source,
         "camera": inp.camera.as_dict(), "ball_radius_m": inp.radius, "ball_radius_std_m": inp.radius_std,
         "shift_per_sigma": {name: dict(zip(result.names, (shift * scale).tolist(), strict=True))
@@ -317,8 +321,8 @@ def _uncertainty_markdown(report: dict, scored: bool) -> list[str]:
              f"Inputs (1 sigma): camera {cam} (px; k, p dimensionless"
              + (f"; from {u['camera_std_source']}" if u["camera_std_source"] else "") + f"); ball radius "
              f"{u['ball_radius_std_m'] * 1e3:.4g} mm of {u['ball_radius_m'] * 1e3:.4g} mm. "
-             f"{u['method']}.", "",
-             "| parameter | std err (fit) | camera | radius | total |"
+             f"{u['method']}; c = {u['fit_covariance_inflation']:.3g} here.", "",
+             "| parameter | std err (fit, inflated) | camera | radius | total |"
              + (" error | error / fit | error / total |" if scored else ""),
              "|---|---:|---:|---:|---:|" + ("---:|---:|---:|" if scored else "")]
     for r in report["parameters"]:

@@ -10,6 +10,10 @@ linearised:
 
     Sigma_total = Sigma_fit + sum_k J_k sigma_k^2 J_k^T,   J_k = dU / d(theta_k)
 
+with ``Sigma_fit`` the solver's spread-based covariance inflated by
+``max(1, chi^2 per dof)`` when the residuals exceed what the spread predicts
+(:func:`fit_inflation`: pose-to-pose systematic errors of the vision),
+
 with ``theta_k`` one camera parameter or the radius. ``J_k`` is a central
 finite difference over the whole measurement -> increments -> solve chain:
 the stored raw data are *re-measured* under the perturbed camera and re-solved
@@ -287,7 +291,8 @@ def _fit_conics(points: np.ndarray) -> np.ndarray:
 class Propagation:
     """The uncertainty budget of the solved unknowns U (SI: m, rad).
 
-    ``cov_fit`` is the solver's spread-based covariance; ``cov_camera`` and
+    ``cov_fit`` is the solver's spread-based covariance times
+    ``fit_inflation`` (:func:`fit_inflation`); ``cov_camera`` and
     ``cov_radius`` the propagated contributions; ``shifts[name]`` the change
     of U for a +1-sigma change of that input (shape (n,)); ``sigmas`` the
     inputs' sigmas.
@@ -300,6 +305,7 @@ class Propagation:
     shifts: dict[str, np.ndarray]
     sigmas: dict[str, float]
     inputs: InputUncertainty
+    fit_inflation: float = 1.0
 
     @property
     def cov_total(self) -> np.ndarray:
@@ -369,6 +375,21 @@ def propagate(data: CalibrationData, result, inputs: InputUncertainty, resolve) 
     S = np.column_stack([shifts.get(name, np.zeros(n)) for name in CAMERA_PARAMS])
     rho = inputs.camera_correlation
     cov_cam = S @ (np.eye(len(CAMERA_PARAMS)) if rho is None else rho) @ S.T
-    return Propagation(names=list(result.names), cov_fit=np.asarray(result.covariance, float),
+    inflation = fit_inflation(result)
+    return Propagation(names=list(result.names), cov_fit=inflation * np.asarray(result.covariance, float),
                        cov_camera=cov_cam, cov_radius=cov_rad,
-                       shifts=shifts, sigmas=sigmas, inputs=inputs)
+                       shifts=shifts, sigmas=sigmas, inputs=inputs, fit_inflation=inflation)
+
+
+def fit_inflation(result) -> float:
+    """The factor on the spread-based covariance that makes it explain the fit's residuals.
+
+    ``max(1, chi^2 per dof)`` (the Birge ratio squared): the measured
+    image-to-image spread predicts the residuals only when every pose's error is
+    noise; the vision's small systematic errors, which vary from pose to pose
+    (and so do not average out over the images of a pose), show as chi^2 > 1 —
+    then the spread-based standard errors are too small by sqrt(chi^2). 1 when
+    the data carry no spread (chi^2 unknown).
+    """
+    chi2 = result.extra.get("chi2_per_dof") if isinstance(getattr(result, "extra", None), dict) else None
+    return float(max(1.0, chi2)) if chi2 is not None and math.isfinite(chi2) else 1.0

@@ -133,7 +133,11 @@ def test_cli_budget_leaves_the_default_numbers_unchanged(tmp_path, capsys):
             assert plain[key] == budget[key], key
     for p, b in zip(plain["parameters"], budget["parameters"], strict=True):
         assert {k: b[k] for k in p} == p
-        assert b["std_error_fit"] == b["std_error"]
+        # The fit part: the spread-based error inflated to explain the residuals (chi^2 > 1 here:
+        # synthetic noise of 2e-5 / 1e-4 m against the spread of its 100 images).
+        c = budget["uncertainty"]["fit_covariance_inflation"]
+        assert c == max(1.0, budget["chi2_per_dof"])
+        assert b["std_error_fit"] == pytest.approx(b["std_error"] * c**0.5, rel=1e-12)
         assert b["std_error_total"] ** 2 == pytest.approx(
             b["std_error_fit"] ** 2 + b["std_error_camera"] ** 2 + b["std_error_radius"] ** 2)
         assert "error_over_std_total" in b
@@ -228,3 +232,13 @@ def test_camera_report_correlation_is_read_and_checked(tmp_path):
     path.write_text(json.dumps(report))
     with pytest.raises(UncertaintyInputError, match="correlation must hold"):
         camera_correlation_from_report(path)
+
+
+@pytest.mark.parametrize("chi2, factor", [(0.4, 1.0), (1.0, 1.0), (7.4, 7.4), (None, 1.0),
+                                          (float("nan"), 1.0)])
+def test_fit_inflation_explains_the_residuals_and_never_shrinks(chi2, factor):
+    from types import SimpleNamespace
+
+    from calibration.uncertainty import fit_inflation
+
+    assert fit_inflation(SimpleNamespace(extra={"chi2_per_dof": chi2})) == factor
