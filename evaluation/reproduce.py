@@ -81,6 +81,9 @@ DEFAULT_ROBOT = "table1-real"
 #: :meth:`ReproduceConfig.idealised`: the earlier versions' reproduction (no measurement chain).
 IDEALISED = {"robot_label": "table1", "camera": "datasheet", "ball_radius": None, "identify": ()}
 
+#: Chessboard views per board placement of the quick preset (the default: DEFAULT_VIEWS).
+QUICK_CAMERA_VIEWS = 8
+
 #: Longest tracking trial (s): an hour of 120 Hz frames is ~1.5 GB of time series.
 MAX_DURATION = 3600.0
 
@@ -139,8 +142,10 @@ class ReproduceConfig:
 
     @classmethod
     def quick(cls, **overrides) -> ReproduceConfig:
-        """A preset that runs in well under a minute: fewer poses, images, seconds."""
-        base = cls(poses=60, images=30, duration=6.0, trajectories=("line", "circle", "figure-eight"))
+        """A preset that runs in well under a minute: fewer poses, images, seconds, chessboard views
+        (at 60 poses x 30 images the camera's 40-view fit costs nothing: held-out 0.31 mm either way)."""
+        base = cls(poses=60, images=30, duration=6.0, trajectories=("line", "circle", "figure-eight"),
+                   camera_views=QUICK_CAMERA_VIEWS)
         return replace(base, **overrides)
 
     @classmethod

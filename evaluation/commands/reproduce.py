@@ -20,6 +20,7 @@ from evaluation.recording import add_viewer_options
 from evaluation.reproduce import (
     CAMERA_MODES,
     MAX_DURATION,
+    QUICK_CAMERA_VIEWS,
     STANDARD_TRAJECTORIES,
     ReproduceConfig,
     ReproduceError,
@@ -61,9 +62,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="with --camera FILE.json: that camera's camera_report.json (calibrate-camera), "
                         "whose standard deviations are propagated into the kinematic calibration's "
                         "standard errors (with --camera calibrate this happens by itself)")
-    p.add_argument("--camera-views", type=int_in_range(1, 40), default=DEFAULT_VIEWS, metavar="N",
+    p.add_argument("--camera-views", type=int_in_range(1, 40), default=None, metavar="N",
                    help="with --camera calibrate: chessboard views per board placement (5 "
-                        f"placements), 1-40 (default: {DEFAULT_VIEWS})")
+                        f"placements), 1-40 (default: {DEFAULT_VIEWS}; quick: {QUICK_CAMERA_VIEWS})")
     p.add_argument("--ball-radius", type=_radius, default=None, metavar="R|measure|datasheet|as-built",
                    help="the ball radius the onboard software uses: R (m, as you measured it), "
                         "measure (a simulated micrometer reading of the true ball, the default), "
@@ -110,7 +111,8 @@ def _radius(text: str) -> float | str:
 
 def run(args: argparse.Namespace) -> int:
     overrides = {k: v for k, v in (("poses", args.poses), ("images", args.images),
-                                   ("duration", args.duration), ("error_scale", args.error_scale))
+                                   ("duration", args.duration), ("error_scale", args.error_scale),
+                                   ("camera_views", args.camera_views))
                  if v is not None}
     if args.trajectories:
         overrides["trajectories"] = tuple(args.trajectories)
@@ -144,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
     ideal_builtin = robot_spec in ("nominal", "table1", "as-built", "ideal-camera")
     overrides.update(seed=args.seed, solver=args.solver, workers=args.workers,
                      robot=robot.params if ideal_builtin else robot, robot_label=robot_spec,
-                     camera=camera, camera_views=args.camera_views, ball_radius=radius,
+                     camera=camera, ball_radius=radius,
                      radius_std=args.ball_radius_std, camera_std=camera_std,
                      camera_correlation=correlation, identify=identify)
     config = ReproduceConfig.quick(**overrides) if args.quick else base(**overrides)
