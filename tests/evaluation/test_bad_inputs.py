@@ -208,6 +208,22 @@ LEAD_CASES: list[tuple[str, list[str]]] = [
                                  "--out", "{out}"]),
     ("#14 calibrate out holds foreign files", ["calibrate", "--poses", "20", "--images", "5", "--quiet",
                                                "--out", "{foreign}"]),
+    # --- the measurement chain's options of reproduce
+    ("reproduce ball radius in mm", ["reproduce", "--quick", "--quiet", "--ball-radius", "19",
+                                     "--out", "{out}"]),
+    ("reproduce ball radius word", ["reproduce", "--quick", "--quiet", "--ball-radius", "caliper",
+                                    "--out", "{out}"]),
+    ("reproduce radius std negative", ["reproduce", "--quick", "--quiet", "--ball-radius-std", "-1e-6",
+                                       "--out", "{out}"]),
+    ("reproduce camera views 0", ["reproduce", "--quick", "--quiet", "--camera-views", "0", "--out", "{out}"]),
+    ("reproduce camera file not JSON", ["reproduce", "--quick", "--quiet", "--camera", "{p_not_json.json}",
+                                        "--out", "{out}"]),
+    ("reproduce camera file absent", ["reproduce", "--quick", "--quiet", "--camera", "{p_absent.json}",
+                                      "--out", "{out}"]),
+    ("reproduce camera report without a file", ["reproduce", "--quick", "--quiet", "--camera-report",
+                                                "{p_empty.json}", "--out", "{out}"]),
+    ("reproduce identify none and a name", ["reproduce", "--quick", "--quiet", "--identify", "none",
+                                            "--identify", "mount-rotation", "--out", "{out}"]),
 ]
 
 
