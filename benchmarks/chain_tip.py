@@ -11,9 +11,10 @@ For each: the kinematic calibration's held-out RMS, Table 2's aggregate TIP
 (nominal, calibrated, as-built) and the improvement with its CI, and the
 true-error TIP (what the ball's true position says of the tracking).
 
-Writes ``--out`` (JSON) and prints a Markdown table. Default size: the quick
-preset's calibration (60 poses x 30 images) with the paper's four 20 s
-trials (``--full`` for 300 x 500). Run with ``OMP_NUM_THREADS=1
+Writes ``--out`` (JSON) and prints a Markdown table. Default size: a 60
+poses x 30 images kinematic calibration (the quick preset's) with the
+default 80-view chessboard fit and the paper's four 20 s trials (``--full``
+for 300 x 500). Run with ``OMP_NUM_THREADS=1
 OPENBLAS_NUM_THREADS=1``.
 """
 
@@ -25,6 +26,7 @@ import io
 import json
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from evaluation.reproduce import ReproduceConfig, reproduce
@@ -32,7 +34,7 @@ from evaluation.reproduce import ReproduceConfig, reproduce
 #: (label, ReproduceConfig overrides).
 VARIANTS = [
     ("chain (default)", {}),
-    ("oracle camera and radius", {"camera": "as-built", "ball_radius": "truth"}),
+    ("oracle camera and radius", {"camera": "as-built", "ball_radius": "as-built"}),
     ("datasheet camera", {"camera": "datasheet"}),
     ("caliper radius (10 µm σ)", {"radius_std": 1e-5}),
     ("mount rotation not identified", {"identify": ()}),
@@ -43,9 +45,7 @@ VARIANTS = [
 def run_variant(overrides: dict, args) -> dict:
     base = ReproduceConfig(seed=args.seed, workers=args.workers, duration=args.duration,
                            **({} if args.full else {"poses": 60, "images": 30}))
-    if overrides.get("ball_radius") == "truth":  # the oracle: the simulator's own radius
-        overrides = {**overrides, "ball_radius": base.robot.ball_radius}
-    config = ReproduceConfig(**{**{f: getattr(base, f) for f in base.__dataclass_fields__}, **overrides})
+    config = replace(base, **overrides)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(io.StringIO()):
         table = reproduce(config, Path(tmp) / "out", progress=False)  # its own table: not here

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from calibration.errors import CalibrationError
-from calibration.saddle import refine_saddles
+from calibration.saddle import SaddleError, refine_saddles
 from delta.camera import Camera
 
 #: cornerSubPix half window (px), the start of the symmetry fit: an 13x13 window fits
@@ -69,7 +69,10 @@ def detect_corners(image: np.ndarray, pattern: tuple[int, int], frames: np.ndarr
             raise CameraCalibrationError(f"frames must have shape (k, {img.shape[0]}, {img.shape[1]}), "
                                          f"got {stack.shape}")
         img = stack.mean(axis=0)
-    return refine_saddles(img, corners.reshape(-1, 2), lens=lens), None
+    try:
+        return refine_saddles(img, corners.reshape(-1, 2), lens=lens), None
+    except SaddleError as exc:
+        return None, f"corner refinement failed ({exc})"
 
 
 @dataclass(frozen=True, eq=False)

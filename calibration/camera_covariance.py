@@ -32,7 +32,9 @@ INTRINSIC_NAMES = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3")
 
 #: OpenCV flags that hold an intrinsic fixed, and the names they hold.
 _FIXING_FLAGS = ((cv2.CALIB_FIX_K1, ("k1",)), (cv2.CALIB_FIX_K2, ("k2",)), (cv2.CALIB_FIX_K3, ("k3",)),
-                 (cv2.CALIB_ZERO_TANGENT_DIST, ("p1", "p2")), (cv2.CALIB_FIX_PRINCIPAL_POINT, ("cx", "cy")))
+                 (cv2.CALIB_ZERO_TANGENT_DIST, ("p1", "p2")), (cv2.CALIB_FIX_PRINCIPAL_POINT, ("cx", "cy")),
+                 # OpenCV >= 4.5 also holds p1, p2 at their guess (not at zero).
+                 (getattr(cv2, "CALIB_FIX_TANGENT_DIST", 0), ("p1", "p2")))
 
 
 def fixed_intrinsics(flags: int) -> tuple[str, ...]:
@@ -49,7 +51,7 @@ def fixed_intrinsics(flags: int) -> tuple[str, ...]:
     if unsupported:
         raise CalibrationError(f"calibration flags {unsupported:#x} constrain the intrinsics in a way "
                                "the covariance does not model")
-    return tuple(name for flag, names in _FIXING_FLAGS if flags & flag for name in names)
+    return tuple(dict.fromkeys(name for flag, names in _FIXING_FLAGS if flags & flag for name in names))
 
 
 def intrinsic_covariance(board_points: np.ndarray, image_points: list[np.ndarray], camera: Camera,

@@ -103,6 +103,8 @@ def build_report(
                        std_error_radius=uncertainty.std_radius[j] * s,
                        std_error_total=uncertainty.std_total[j] * s)
             if truth_U is not None:
+                row["error_over_std_fit"] = (row["error"] / row["std_error_fit"]
+                                             if row["std_error_fit"] > 0 else None)
                 row["error_over_std_total"] = (row["error"] / row["std_error_total"]
                                                if row["std_error_total"] > 0 else None)
         rows.append({k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in row.items()})
@@ -175,14 +177,18 @@ def _uncertainty_section(result: CalibrationResult, u: Propagation, rows: list[d
         "camera_correlation": "full (the camera fit's correlation matrix)" if corr is not None else
                               "none given: taken diagonal (correlated pairs such as fx-fy, k1-k2 make "
                               "that an approximation in either direction)",
-        "note": "Not included: the vision's own systematic errors and the mount rotation when it is "
-                "not identified.",
+        "note": "The fit inflation and the propagated camera part overlap a little (the residuals hold "
+                "what of the camera's error the fit cannot absorb): conservative. Not included: the "
+                "vision's own systematic errors beyond what the inflation covers, and the mount "
+                "rotation when it is not identified.",
     }
     scores = [r["error_over_std_total"] for r in rows if r.get("error_over_std_total") is not None]
     if scores:
         out["max_abs_error_over_std_total"] = float(max(abs(v) for v in scores))
-        fit = [r["error_over_std"] for r in rows if r.get("error_over_std") is not None]
+        fit = [r["error_over_std_fit"] for r in rows if r.get("error_over_std_fit") is not None]
         out["max_abs_error_over_std_fit"] = float(max(abs(v) for v in fit)) if fit else None
+        spread = [r["error_over_std"] for r in rows if r.get("error_over_std") is not None]
+        out["max_abs_error_over_std_spread"] = float(max(abs(v) for v in spread)) if spread else None
     return out
 
 
@@ -330,7 +336,7 @@ def _uncertainty_markdown(report: dict, scored: bool) -> list[str]:
                 f"{_fmt(r['std_error_camera'], 5)} | {_fmt(r['std_error_radius'], 5)} | "
                 f"{_fmt(r['std_error_total'], 5)} |")
         if scored:
-            line += (f" {_fmt(r['error'], 5)} | {_fmt(r['error_over_std'], 2)} | "
+            line += (f" {_fmt(r['error'], 5)} | {_fmt(r.get('error_over_std_fit'), 2)} | "
                      f"{_fmt(r.get('error_over_std_total'), 2)} |")
         lines.append(line)
     if "max_abs_error_over_std_total" in u:

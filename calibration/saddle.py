@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import map_coordinates, spline_filter
 
+from calibration.errors import CalibrationError
 from delta.camera import Camera
 
 #: Half width of the symmetry window (px): an 17x17 window stays inside the four
@@ -34,6 +35,13 @@ STEP_TOLERANCE = 1e-5
 MAX_ITERATIONS = 10
 #: Finite-difference step of the Jacobian (px); the fixed point does not depend on it.
 _H = 0.05
+#: Largest accepted move from the starting estimate (px): cornerSubPix is within ~0.05 px,
+#: so a corner that wanders farther has locked onto something else (a flat or clipped window).
+MAX_SHIFT = 0.5
+
+
+class SaddleError(CalibrationError):
+    """A corner whose symmetry fit did not settle near its starting estimate."""
 
 
 def refine_saddles(image: np.ndarray, corners: np.ndarray, half: int = SADDLE_HALF_WINDOW,
@@ -42,6 +50,11 @@ def refine_saddles(image: np.ndarray, corners: np.ndarray, half: int = SADDLE_HA
 
     ``image`` is a grey image (any real dtype, (H, W)); ``corners`` the
     starting estimates, within ~1 px. Returns a new (n, 2) float array.
+
+    Raises
+    ------
+    SaddleError
+        If a corner moves more than :data:`MAX_SHIFT` or leaves the finite numbers.
 
     ``lens``: a camera model (an estimate: the datasheet, a previous fit)
     whose distortion is undone locally: the symmetry is sought in ideal
@@ -55,6 +68,7 @@ def refine_saddles(image: np.ndarray, corners: np.ndarray, half: int = SADDLE_HA
     c = np.asarray(corners, float).reshape(-1, 2).copy()
     if lens is not None:
         c = lens.undistort_pixels(c)
+    start = c.copy()
     warp = (lambda p: p) if lens is None else lens.distort_pixels
     r = np.arange(-half, half + 1, dtype=float)
     dv, du = np.meshgrid(r, r, indexing="ij")
@@ -73,9 +87,17 @@ def refine_saddles(image: np.ndarray, corners: np.ndarray, half: int = SADDLE_HA
         res = asymmetry(c)
         jac = np.stack([(asymmetry(c + [_H, 0.0]) - asymmetry(c - [_H, 0.0])) / (2 * _H),
                         (asymmetry(c + [0.0, _H]) - asymmetry(c - [0.0, _H])) / (2 * _H)], axis=-1)
-        step = np.linalg.solve(np.einsum("nmi,nmj->nij", jac, jac),
-                               np.einsum("nmi,nm->ni", jac, res)[..., None])[..., 0]
+        normal = np.einsum("nmi,nmj->nij", jac, jac)
+        # A relative ridge keeps a flat window (no gradient: a singular normal matrix) solvable;
+        # such a corner then stays put instead of raising LinAlgError.
+        ridge = 1e-12 * np.maximum(np.einsum("nii->n", normal), 1e-300)[:, None, None] * np.eye(2)
+        step = np.linalg.solve(normal + ridge, np.einsum("nmi,nm->ni", jac, res)[..., None])[..., 0]
         c -= step
         if np.abs(step).max() < STEP_TOLERANCE:
             break
+    shift = np.linalg.norm(c - start, axis=1)
+    if not np.all(np.isfinite(c)) or np.any(shift > MAX_SHIFT):
+        worst = int(np.nanargmax(np.where(np.isfinite(shift), shift, np.inf)))
+        raise SaddleError(f"corner {worst} moved {shift[worst]:.2f} px from its start (limit "
+                          f"{MAX_SHIFT:g} px): no point-symmetric corner there")
     return warp(c)

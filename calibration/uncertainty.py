@@ -8,11 +8,13 @@ moves *every* measured centre the same systematic way (the depth scales with
 f·R), which averaging images does not reduce. This module propagates them,
 linearised:
 
-    Sigma_total = Sigma_fit + sum_k J_k sigma_k^2 J_k^T,   J_k = dU / d(theta_k)
+    Sigma_total = c Sigma_spread + S_cam rho S_cam^T + S_R S_R^T,   S_k = J_k sigma_k,
+    J_k = dU / d(theta_k)
 
-with ``Sigma_fit`` the solver's spread-based covariance inflated by
+with ``Sigma_spread`` the solver's spread-based covariance, ``c`` =
 ``max(1, chi^2 per dof)`` when the residuals exceed what the spread predicts
-(:func:`fit_inflation`: pose-to-pose systematic errors of the vision),
+(:func:`fit_inflation`: pose-to-pose systematic errors of the vision), ``rho``
+the camera parameters' correlation (identity when unknown),
 
 with ``theta_k`` one camera parameter or the radius. ``J_k`` is a central
 finite difference over the whole measurement -> increments -> solve chain:

@@ -84,6 +84,20 @@ IDEALISED = {"robot_label": "table1", "camera": "datasheet", "ball_radius": None
 #: Chessboard views per board placement of the quick preset (the default: DEFAULT_VIEWS).
 QUICK_CAMERA_VIEWS = 8
 
+#: :meth:`ReproduceConfig.quick`: fewer poses, images, seconds, trajectories and chessboard views.
+QUICK = {"poses": 60, "images": 30, "duration": 6.0, "trajectories": ("line", "circle", "figure-eight"),
+         "camera_views": QUICK_CAMERA_VIEWS}
+
+#: ``ReproduceConfig.ball_radius`` choices besides a number (m): None is the datasheet's radius.
+RADIUS_MODES = ("measure", "as-built")
+
+#: Largest 1-sigma error of a radius reading (m): 0.1 mm, far beyond any instrument meant for
+#: the job and still well inside the linear range of the propagation (5 % of the radius).
+MAX_RADIUS_STD = 1e-4
+
+#: Most chessboard views per board placement (calibrate-camera's own bound).
+MAX_CAMERA_VIEWS = 100
+
 #: Longest tracking trial (s): an hour of 120 Hz frames is ~1.5 GB of time series.
 MAX_DURATION = 3600.0
 
@@ -109,12 +123,15 @@ class ReproduceConfig:
     a :class:`Camera` (a camera file; its standard deviations ``camera_std``
     and ``camera_correlation`` from its ``camera_report.json`` if known) or
     ``"as-built"`` (the truth: an oracle);
-    ``ball_radius`` the radius the software uses (m), ``"measure"`` (a
-    simulated micrometer reading of the true ball, 1-sigma ``radius_std``; the
-    default) or None (the datasheet's); ``identify`` what the kinematic
+    ``ball_radius`` the radius the software uses (m, as the user measured
+    it), ``"measure"`` (a simulated micrometer reading of the true ball; the
+    default), None (the datasheet's) or ``"as-built"`` (the truth: an oracle);
+    ``radius_std`` the reading's 1-sigma error (m; None: the micrometer's
+    :data:`sim.micrometer.MICROMETER_STD`; only with a reading); ``identify`` what the kinematic
     calibration fits besides the paper's unknowns (``("mount-rotation",)``, the
     default: the identified mount is given to the calibrated controller). With
-    a calibrated camera, its standard deviations and ``radius_std`` are
+    a calibrated camera (or a camera file with its report, ``camera_std_source``
+    naming it), its standard deviations and correlation and ``radius_std`` are
     propagated into the kinematic calibration's standard errors.
     :meth:`idealised` is the reproduction of earlier versions: the Table 1
     robot with exactly the datasheet camera, radius and mount, which the
@@ -134,25 +151,42 @@ class ReproduceConfig:
     showcase: str | None = None  # trajectory whose world goes into the recording (default: first)
     camera: str | Camera = "calibrate"
     ball_radius: float | str | None = "measure"
-    radius_std: float = MICROMETER_STD
+    radius_std: float | None = None
     camera_std: dict | None = None
     camera_correlation: np.ndarray | None = field(default=None, compare=False)
+    camera_std_source: str = ""
     identify: tuple[str, ...] = ("mount-rotation",)
     camera_views: int = DEFAULT_VIEWS
+
+    @classmethod
+    def preset(cls, *, chain: bool = True, quick: bool = False, **overrides) -> ReproduceConfig:
+        """The defaults (``chain``) or the idealised run, at full size or ``quick``, then ``overrides``."""
+        base = {} if chain else {"robot": DeltaParams.table1(), **IDEALISED}
+        return cls(**{**(QUICK if quick else {}), **base, **overrides})
 
     @classmethod
     def quick(cls, **overrides) -> ReproduceConfig:
         """A preset that runs in well under a minute: fewer poses, images, seconds, chessboard views
         (at 60 poses x 30 images the camera's 40-view fit costs nothing: held-out 0.31 mm either way)."""
-        base = cls(poses=60, images=30, duration=6.0, trajectories=("line", "circle", "figure-eight"),
-                   camera_views=QUICK_CAMERA_VIEWS)
-        return replace(base, **overrides)
+        return cls.preset(quick=True, **overrides)
 
     @classmethod
     def idealised(cls, **overrides) -> ReproduceConfig:
         """The reproduction without the measurement chain: the Table 1 robot built with exactly
         the datasheet camera, radius and design mount, which the software assumes too."""
-        return cls(**{"robot": DeltaParams.table1(), **IDEALISED, **overrides})
+        return cls.preset(chain=False, **overrides)
+
+    @property
+    def reading(self) -> bool:
+        """Whether the radius is a reading (``"measure"`` or a number) with an error to propagate."""
+        return self.ball_radius is not None and self.ball_radius not in RADIUS_MODES[1:]
+
+    @property
+    def reading_std(self) -> float:
+        """The radius reading's 1-sigma error (m); 0 for the datasheet's radius or the truth."""
+        if not self.reading:
+            return 0.0
+        return MICROMETER_STD if self.radius_std is None else float(self.radius_std)
 
     def __post_init__(self) -> None:
         if not 10 <= self.poses <= MAX_POSES:
@@ -177,20 +211,27 @@ class ReproduceConfig:
         if not isinstance(self.camera, Camera) and self.camera not in CAMERA_MODES:
             raise ReproduceError(f"camera must be a Camera or one of {list(CAMERA_MODES)}, got "
                                  f"{self.camera!r}")
-        if self.ball_radius not in (None, "measure") and not (
-                isinstance(self.ball_radius, int | float) and 1e-3 <= self.ball_radius <= 0.2):
-            raise ReproduceError(f"ball radius must lie in [0.001, 0.2] m (or be 'measure'), got "
-                                 f"{self.ball_radius!r}")
+        if self.ball_radius is not None and self.ball_radius not in RADIUS_MODES and not (
+                isinstance(self.ball_radius, int | float) and not isinstance(self.ball_radius, bool)
+                and 1e-3 <= self.ball_radius <= 0.2):
+            raise ReproduceError(f"ball radius must lie in [0.001, 0.2] m (or be one of "
+                                 f"{list(RADIUS_MODES)}), got {self.ball_radius!r}")
         if (self.camera_std is not None or self.camera_correlation is not None) and not isinstance(
                 self.camera, Camera):
             raise ReproduceError("camera standard deviations (a camera report) go with a camera file only; "
                                  f"camera is {self.camera!r}")
-        if not (isinstance(self.radius_std, int | float) and 0 <= self.radius_std <= 1e-3):
-            raise ReproduceError(f"ball-radius std must lie in [0, 0.001] m, got {self.radius_std!r}")
+        if self.radius_std is not None:
+            if not (isinstance(self.radius_std, int | float) and 0 <= self.radius_std <= MAX_RADIUS_STD):
+                raise ReproduceError(f"ball-radius std must lie in [0, {MAX_RADIUS_STD:g}] m, got "
+                                     f"{self.radius_std!r}")
+            if not self.reading:
+                raise ReproduceError("a ball-radius std goes with a radius reading (measure, or the "
+                                     f"value you measured), not with ball radius {self.ball_radius!r}")
         if any(x not in IDENTIFY for x in self.identify):
             raise ReproduceError(f"identify must be among {list(IDENTIFY)}, got {list(self.identify)}")
-        if not (isinstance(self.camera_views, int) and 1 <= self.camera_views <= 40):
-            raise ReproduceError(f"camera views per placement must be an integer in [1, 40], got "
+        if not (isinstance(self.camera_views, int) and 1 <= self.camera_views <= MAX_CAMERA_VIEWS):
+            raise ReproduceError(f"camera views per placement must be an integer in [1, "
+                                 f"{MAX_CAMERA_VIEWS}], got "
                                  f"{self.camera_views!r}")
         if self.showcase is not None and self.showcase not in self.trajectories:
             raise ReproduceError(f"showcase {self.showcase!r} is not one of the trajectories "
@@ -198,16 +239,17 @@ class ReproduceConfig:
 
     def settings_dict(self) -> dict:
         """The settings as recorded in ``table2.json`` (the robot by its label)."""
-        chain = ("camera", "ball_radius", "radius_std", "camera_std", "camera_correlation", "identify",
-                 "camera_views")
+        chain = ("camera", "ball_radius", "radius_std", "camera_std", "camera_correlation",
+                 "camera_std_source", "identify", "camera_views")
         out = {f.name: getattr(self, f.name) for f in fields(self)
                if f.name not in ("robot", "robot_label", *chain)}
         out["trajectories"] = list(self.trajectories)
         out["robot"] = self.robot_label
         if self.measurement_chain:
             out.update(camera=self.camera.as_dict() if isinstance(self.camera, Camera) else self.camera,
-                       ball_radius=self.ball_radius, radius_std=self.radius_std,
-                       camera_std=self.camera_std,
+                       ball_radius=self.ball_radius,
+                       radius_std=self.reading_std if self.reading else None,
+                       camera_std=self.camera_std, camera_std_source=self.camera_std_source or None,
                        camera_correlation=None if self.camera_correlation is None
                        else np.asarray(self.camera_correlation).tolist(),
                        identify=list(self.identify),
@@ -365,7 +407,7 @@ def reproduce(config: ReproduceConfig, out: Path, *, viewer: argparse.Namespace 
                                      # The budget of what the camera fit and the radius reading leave
                                      # uncertain, when they are measured (nothing otherwise: no budget).
                                      camera_std=camera_std,
-                                     radius_std=None if config.ball_radius is None else config.radius_std,
+                                     radius_std=config.reading_std if config.reading else None,
                                      camera_std_source=_camera_std_source(config) if camera_std else "",
                                      camera_correlation=correlation)
         cal = _calibrate(cal_config, stage / "calibration", progress)
@@ -427,7 +469,9 @@ def _onboard_radius(config: ReproduceConfig, as_built: AsBuilt) -> float:
         return BALL_RADIUS
     if config.ball_radius == "measure":
         rng = np.random.default_rng([config.seed, RADIUS_STREAM])
-        return measure_radius(as_built.ball_radius, rng, config.radius_std)
+        return measure_radius(as_built.ball_radius, rng, config.reading_std)
+    if config.ball_radius == "as-built":
+        return as_built.ball_radius  # the oracle, for diagnosis only
     return float(config.ball_radius)
 
 
@@ -456,16 +500,18 @@ def _onboard_camera(config: ReproduceConfig, as_built: AsBuilt, out: Path,
 
 
 def _camera_std_source(config: ReproduceConfig) -> str:
-    return "camera/camera_report.json" if config.camera == "calibrate" else "the given camera report"
+    return "camera/camera_report.json" if config.camera == "calibrate" else config.camera_std_source
 
 
 def _chain_summary(cal, camera: Camera, radius: float, config: ReproduceConfig, truth: AsBuilt) -> dict:
     """What the controllers were given, and (scoring) how far the calibrations are from the truth."""
     rep = cal.report
     if config.ball_radius == "measure":
-        source = f"micrometer reading (1-sigma {config.radius_std:g} m)"
+        source = f"micrometer reading (1-sigma {config.reading_std:g} m)"
+    elif config.ball_radius == "as-built":
+        source = "the truth (an oracle)"
     else:
-        source = "datasheet" if config.ball_radius is None else "given"
+        source = "datasheet" if config.ball_radius is None else f"given (1-sigma {config.reading_std:g} m)"
     out = {"camera": camera.as_dict(), "ball_radius_m": radius, "ball_radius_source": source,
            "ball_radius_error_m": radius - truth.ball_radius,
            "mount_rotation_rad": list(cal.mount_rotation) if cal.mount_rotation is not None else None,

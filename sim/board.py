@@ -16,8 +16,12 @@ impostor (:mod:`sim.ball_conic`), the image is computed from the geometry:
    local Jacobian; the dark squares' indicator is separable,
    ``(in(s) in(t) - w(s) w(t)) / 2`` with ``w`` the square wave, so each
    factor is filtered with the Gaussian's marginal along its board axis (erf
-   edges: exact for every edge's profile, and symmetric, so each inner corner
-   stays the centre of symmetry of the image). Filtering *before* sampling
+   edges: exact for every edge's profile away from the corners; near a corner
+   on an oblique view the board-space Gaussian's cross term is dropped, an
+   approximation that keeps the image point-symmetric about each inner
+   corner by construction — which the symmetry detector of
+   :mod:`calibration.saddle` relies on, so its 0.001 px on these renders is a
+   best case for a real lens, whose blur need not be symmetric). Filtering *before* sampling
    keeps the samples free of aliasing: filtering the sampled pattern with
    ``gaussian_filter``, as before, left 0.003 px of pixel-phase error on the
    corners' symmetry fit, 0.001 px now (docs/ARCHITECTURE.md);

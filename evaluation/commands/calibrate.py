@@ -25,11 +25,7 @@ from calibration.data import CalibrationData
 from calibration.poses import DEFAULT_BALL
 from calibration.solver import SOLVERS, WEIGHTS
 from calibration.uncertainty import (
-    CAMERA_PARAMS,
     DEFAULT_RADIUS_STD,
-    camera_correlation_from_report,
-    camera_estimate_from_report,
-    camera_std_from_report,
 )
 from evaluation.calibrate import (
     IDENTIFY,
@@ -54,6 +50,7 @@ from evaluation.commands.common import (
     load_params,
     onboard_camera,
     onboard_radius,
+    read_camera_report,
     seed_int,
 )
 
@@ -163,15 +160,8 @@ def config_from_args(args: argparse.Namespace) -> CalibrateConfig:
         raise CalibrateConfigError(f"--distance-range must satisfy 0 <= LO < HI (cm), got {lo} {hi}")
     camera_std = correlation = None
     if args.camera_report is not None:
-        camera_std = camera_std_from_report(args.camera_report)
-        correlation = camera_correlation_from_report(args.camera_report)
         in_use = camera if camera is not None else robot.camera
-        estimate = camera_estimate_from_report(args.camera_report)
-        used = {k: getattr(in_use, k) for k in CAMERA_PARAMS}
-        if any(abs(estimate.get(k, v) - v) > 1e-9 * max(1.0, abs(v)) for k, v in used.items()):
-            print(f"robotenis calibrate: note: {args.camera_report} describes another camera than the one in "
-                  f"use (--camera {args.camera}); its standard deviations are applied to the one in use",
-                  file=sys.stderr)
+        camera_std, correlation = read_camera_report(args.camera_report, in_use, "calibrate", args.camera)
     return CalibrateConfig(robot=robot, camera=camera, ball_radius=onboard_radius(args.ball_radius, robot),
                            nominal=load_params(args.nominal), poses=args.poses,
                            images=args.images, seed=args.seed, solver=args.solver, weights=args.weights,

@@ -4,8 +4,18 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from collections.abc import Callable
+from pathlib import Path
 
+import numpy as np
+
+from calibration.uncertainty import (
+    CAMERA_PARAMS,
+    camera_correlation_from_report,
+    camera_estimate_from_report,
+    camera_std_from_report,
+)
 from delta import DeltaParams, InvalidParamsError
 from delta.asbuilt import AsBuilt
 from delta.camera import BALL_RADIUS, Camera
@@ -93,6 +103,24 @@ def onboard_camera(spec: str, robot: AsBuilt) -> Camera:
     if spec == "as-built":
         return robot.camera
     return Camera.from_json(spec)
+
+
+def read_camera_report(path: Path, in_use: Camera, command: str,
+                       camera_spec: str) -> tuple[dict[str, float], np.ndarray | None]:
+    """``--camera-report``: the standard deviations and correlation (None if absent) of a camera.
+
+    Notes on stderr (one line) when the report describes another camera than
+    ``in_use``: its uncertainty is then applied to the camera in use.
+    """
+    std = camera_std_from_report(path)
+    correlation = camera_correlation_from_report(path)
+    estimate = camera_estimate_from_report(path)
+    used = {k: getattr(in_use, k) for k in CAMERA_PARAMS}
+    if any(abs(estimate.get(k, v) - v) > 1e-9 * max(1.0, abs(v)) for k, v in used.items()):
+        print(f"robotenis {command}: note: {path} describes another camera than the one in use "
+              f"(--camera {camera_spec}); its standard deviations are applied to the one in use",
+              file=sys.stderr)
+    return std, correlation
 
 
 def onboard_radius(value: float | str | None, robot: AsBuilt | None = None) -> float:

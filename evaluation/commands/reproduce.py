@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from calibration.uncertainty import camera_correlation_from_report, camera_std_from_report
 from delta.camera import Camera
 from evaluation.calibrate import IDENTIFY, MAX_IMAGES, MAX_POSES, MAX_WORKERS
 from evaluation.calibrate_camera import DEFAULT_VIEWS
@@ -15,11 +14,14 @@ from evaluation.commands.common import (
     float_in_range,
     int_in_range,
     load_as_built,
+    read_camera_report,
 )
 from evaluation.recording import add_viewer_options
 from evaluation.reproduce import (
     CAMERA_MODES,
+    MAX_CAMERA_VIEWS,
     MAX_DURATION,
+    MAX_RADIUS_STD,
     QUICK_CAMERA_VIEWS,
     STANDARD_TRAJECTORIES,
     ReproduceConfig,
@@ -62,18 +64,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="with --camera FILE.json: that camera's camera_report.json (calibrate-camera), "
                         "whose standard deviations are propagated into the kinematic calibration's "
                         "standard errors (with --camera calibrate this happens by itself)")
-    p.add_argument("--camera-views", type=int_in_range(1, 40), default=None, metavar="N",
+    p.add_argument("--camera-views", type=int_in_range(1, MAX_CAMERA_VIEWS), default=None, metavar="N",
                    help="with --camera calibrate: chessboard views per board placement (5 "
-                        f"placements), 1-40 (default: {DEFAULT_VIEWS}; quick: {QUICK_CAMERA_VIEWS})")
+                        f"placements), 1-{MAX_CAMERA_VIEWS} (default: {DEFAULT_VIEWS}; quick: "
+                        f"{QUICK_CAMERA_VIEWS})")
     p.add_argument("--ball-radius", type=_radius, default=None, metavar="R|measure|datasheet|as-built",
                    help="the ball radius the onboard software uses: R (m, as you measured it), "
                         "measure (a simulated micrometer reading of the true ball, the default), "
                         "datasheet (19 mm, the default with --no-chain) or as-built (the truth: an "
                         "oracle)")
-    p.add_argument("--ball-radius-std", type=float_in_range(0.0, 1e-3, "m"), default=MICROMETER_STD,
-                   metavar="S", help=f"1-sigma error of the measured radius (m): the simulated "
-                                     f"micrometer's and the one propagated into the calibration's "
-                                     f"standard errors (default: {MICROMETER_STD:g})")
+    p.add_argument("--ball-radius-std", type=float_in_range(0.0, MAX_RADIUS_STD, "m"), default=None,
+                   metavar="S", help=f"1-sigma error of the radius reading (--ball-radius measure or R; "
+                                     f"m): the simulated micrometer's and the one propagated into the "
+                                     f"calibration's standard errors (default: {MICROMETER_STD:g})")
     p.add_argument("--identify", action="append", choices=(*IDENTIFY, "none"), default=None,
                    metavar="WHAT",
                    help="what the kinematic calibration fits besides the paper's unknowns: "
@@ -104,51 +107,50 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+#: Built-in robots with the datasheet camera, radius and mount (see :mod:`delta.asbuilt`).
+IDEAL_BUILTINS = ("nominal", "table1", "as-built", "ideal-camera")
+
+
 def _radius(text: str) -> float | str:
     """argparse type of ``--ball-radius``: metres in [0.001, 0.2], or a mode name."""
     return text if text in ("measure", "datasheet", "as-built") else float_in_range(1e-3, 0.2, "m")(text)
 
 
 def run(args: argparse.Namespace) -> int:
-    overrides = {k: v for k, v in (("poses", args.poses), ("images", args.images),
-                                   ("duration", args.duration), ("error_scale", args.error_scale),
-                                   ("camera_views", args.camera_views))
-                 if v is not None}
+    """Build the configuration from the options given (on top of the chain's or the idealised
+    defaults, full size or quick) and run it."""
+    given = {k: v for k, v in (("poses", args.poses), ("images", args.images),
+                               ("duration", args.duration), ("error_scale", args.error_scale),
+                               ("camera_views", args.camera_views), ("radius_std", args.ball_radius_std))
+             if v is not None}
     if args.trajectories:
-        overrides["trajectories"] = tuple(args.trajectories)
-    base = ReproduceConfig if args.chain else ReproduceConfig.idealised
-    robot_spec = args.robot or ("table1-real" if args.chain else "table1")
-    robot = load_as_built(robot_spec)
-    camera_spec = args.camera or ("calibrate" if args.chain else "datasheet")
-    radius = args.ball_radius or ("measure" if args.chain else "datasheet")
-    if radius == "as-built":
-        radius = robot.ball_radius  # the oracle, for diagnosis only
-    elif radius == "datasheet":
-        radius = None
-    if args.identify is None:
-        identify = ("mount-rotation",) if args.chain else ()
-    elif "none" in args.identify:
-        if len(set(args.identify)) > 1:
-            others = sorted(set(args.identify) - {"none"})
-            raise ReproduceError(f"--identify none cannot be combined with {others}")
-        identify = ()
-    else:
-        identify = tuple(dict.fromkeys(args.identify))
-    camera = camera_spec if camera_spec in CAMERA_MODES else Camera.from_json(camera_spec)
-    if args.camera_report is not None and not isinstance(camera, Camera):
-        raise ReproduceError(f"--camera-report goes with --camera FILE.json, not --camera {camera_spec}")
-    camera_std = correlation = None
+        given["trajectories"] = tuple(args.trajectories)
+    if args.robot is not None:
+        robot = load_as_built(args.robot)
+        # A built-in robot with the datasheet camera goes in as its parameters: the idealised
+        # robot, simulated exactly as before the as-built camera existed.
+        given.update(robot=robot.params if args.robot in IDEAL_BUILTINS else robot, robot_label=args.robot)
+    if args.camera is not None:
+        given["camera"] = args.camera if args.camera in CAMERA_MODES else Camera.from_json(args.camera)
+    if args.ball_radius is not None:
+        given["ball_radius"] = None if args.ball_radius == "datasheet" else args.ball_radius
+    if args.identify is not None:
+        names = set(args.identify)
+        if "none" in names and len(names) > 1:
+            raise ReproduceError(f"--identify none cannot be combined with {sorted(names - {'none'})}")
+        given["identify"] = () if "none" in names else tuple(dict.fromkeys(args.identify))
+    camera = given.get("camera", "calibrate" if args.chain else "datasheet")
+    if args.camera_views is not None and camera != "calibrate":
+        raise ReproduceError(f"--camera-views goes with --camera calibrate, not with the camera {camera!r}"
+                             if isinstance(camera, str) else
+                             "--camera-views goes with --camera calibrate, not with a camera file")
     if args.camera_report is not None:
-        camera_std = camera_std_from_report(args.camera_report)
-        correlation = camera_correlation_from_report(args.camera_report)
-    # A built-in robot with the datasheet camera goes in as its parameters: the idealised
-    # robot, simulated exactly as before the as-built camera existed.
-    ideal_builtin = robot_spec in ("nominal", "table1", "as-built", "ideal-camera")
-    overrides.update(seed=args.seed, solver=args.solver, workers=args.workers,
-                     robot=robot.params if ideal_builtin else robot, robot_label=robot_spec,
-                     camera=camera, ball_radius=radius,
-                     radius_std=args.ball_radius_std, camera_std=camera_std,
-                     camera_correlation=correlation, identify=identify)
-    config = ReproduceConfig.quick(**overrides) if args.quick else base(**overrides)
+        if not isinstance(camera, Camera):
+            raise ReproduceError(f"--camera-report goes with --camera FILE.json, not --camera {camera}")
+        std, correlation = read_camera_report(args.camera_report, camera, "reproduce", args.camera)
+        given.update(camera_std=std, camera_correlation=correlation,
+                     camera_std_source=str(args.camera_report))
+    given.update(seed=args.seed, solver=args.solver, workers=args.workers)
+    config = ReproduceConfig.preset(chain=args.chain, quick=args.quick, **given)
     reproduce(config, args.out, viewer=args, progress=not args.quiet, force=args.force)
     return 0

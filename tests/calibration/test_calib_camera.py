@@ -134,3 +134,17 @@ def test_calibrate_camera_workflow_meets_its_figures():
     assert corr["names"] == ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"]
     np.testing.assert_allclose(np.diag(corr["matrix"]), 1.0)
     np.testing.assert_array_equal(run.correlation, np.array(corr["matrix"]))
+
+
+def test_a_corner_without_a_saddle_is_refused_not_moved_anywhere():
+    from calibration.saddle import MAX_SHIFT, SaddleError, refine_saddles
+
+    flat = np.full((60, 60), 128.0)
+    # A flat window: no gradient, a singular normal matrix — the corner stays put.
+    np.testing.assert_allclose(refine_saddles(flat, np.array([[30.0, 30.0]])), [[30.0, 30.0]], atol=1e-9)
+    # A single straight edge is symmetric about every point on it: start off it and the fit
+    # slides along to wherever; started 2 px to the side it must move > MAX_SHIFT and is refused.
+    edge = np.where(np.arange(60)[None, :] < 30, 40.0, 200.0) * np.ones((60, 1))
+    edge = cv2.GaussianBlur(edge, (0, 0), 1.0)
+    with pytest.raises(SaddleError, match=f"limit {MAX_SHIFT:g} px"):
+        refine_saddles(edge, np.array([[27.5, 30.0]]))

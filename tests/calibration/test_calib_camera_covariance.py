@@ -55,6 +55,7 @@ def test_fixed_intrinsics_follow_the_flags():
     assert fixed_intrinsics(DEFAULT_FLAGS) == ("k3",)
     assert fixed_intrinsics(cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST) == ("k3", "p1", "p2")
     assert fixed_intrinsics(0) == ()
+    assert fixed_intrinsics(cv2.CALIB_FIX_TANGENT_DIST | cv2.CALIB_ZERO_TANGENT_DIST) == ("p1", "p2")
     with pytest.raises(CalibrationError, match="constrain the intrinsics"):
         fixed_intrinsics(cv2.CALIB_FIX_ASPECT_RATIO)
 

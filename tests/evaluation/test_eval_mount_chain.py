@@ -151,7 +151,28 @@ def test_reproduce_cli_defaults_to_the_chain_and_no_chain_is_the_idealised_run(m
     # Single options still override either way.
     mixed = _config_of(monkeypatch, ["--camera", "as-built", "--ball-radius", "as-built",
                                      "--identify", "none"])
-    assert mixed.camera == "as-built" and mixed.ball_radius == TRUTH.ball_radius and mixed.identify == ()
+    assert mixed.camera == "as-built" and mixed.ball_radius == "as-built" and mixed.identify == ()
+    assert mixed.reading_std == 0.0  # the truth is no reading: nothing to propagate
+    quick = _config_of(monkeypatch, ["--no-chain", "--quick"])
+    assert quick == ReproduceConfig.preset(chain=False, quick=True) and quick.camera == "datasheet"
+    assert quick.poses == 60 and quick.robot_label == "table1"
+    read = _config_of(monkeypatch, ["--ball-radius", "0.01902", "--ball-radius-std", "2e-6"])
+    assert read.ball_radius == 0.01902 and read.reading_std == 2e-6
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--no-chain", "--camera-views", "3"], "--camera-views goes with --camera calibrate"),
+    (["--camera", "as-built", "--camera-views", "3"], "--camera-views goes with --camera calibrate"),
+    (["--ball-radius", "datasheet", "--ball-radius-std", "1e-6"], "goes with a radius reading"),
+    (["--no-chain", "--ball-radius-std", "1e-6"], "goes with a radius reading"),
+    (["--ball-radius", "as-built", "--ball-radius-std", "1e-6"], "goes with a radius reading"),
+])
+def test_reproduce_cli_refuses_options_that_would_be_ignored(argv, message, capsys):
+    from evaluation.cli import main
+
+    assert main(["reproduce", "--quick", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err
 
 
 def test_reproduce_cli_refuses_identify_none_with_a_name(capsys):
@@ -212,6 +233,7 @@ def test_reproduce_takes_a_camera_files_report_and_refuses_it_without_one(tmp_pa
     report.write_text(json.dumps({"parameters": {name: {"std": 0.5} for name in CAMERA_PARAMS}}))
     config = _config_of(monkeypatch, ["--camera", str(cam), "--camera-report", str(report)])
     assert config.camera == TRUTH.camera and config.camera_std == {name: 0.5 for name in CAMERA_PARAMS}
+    assert config.camera_std_source == str(report) and config.camera_correlation is None
     capsys.readouterr()
     assert main(["reproduce", "--camera-report", str(report)]) == 2  # the camera is calibrated here
     err = capsys.readouterr().err.strip().splitlines()
