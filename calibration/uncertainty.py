@@ -391,7 +391,13 @@ def fit_inflation(result) -> float:
     noise; the vision's small systematic errors, which vary from pose to pose
     (and so do not average out over the images of a pose), show as chi^2 > 1 —
     then the spread-based standard errors are too small by sqrt(chi^2). 1 when
-    the data carry no spread (chi^2 unknown).
+    the data carry no spread (chi^2 unknown) or the fit was unweighted
+    (``weights="none"``: its residuals weighted by the spread afterwards are
+    not chi^2-distributed — 1.1-2.3 per dof on pure noise — so they say
+    nothing of systematic errors).
     """
-    chi2 = result.extra.get("chi2_per_dof") if isinstance(getattr(result, "extra", None), dict) else None
-    return float(max(1.0, chi2)) if chi2 is not None and math.isfinite(chi2) else 1.0
+    extra = result.extra if isinstance(getattr(result, "extra", None), dict) else {}
+    chi2 = extra.get("chi2_per_dof")
+    if extra.get("weights", "spread") != "spread" or chi2 is None or not math.isfinite(chi2):
+        return 1.0
+    return float(max(1.0, chi2))

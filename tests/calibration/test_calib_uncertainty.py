@@ -133,10 +133,9 @@ def test_cli_budget_leaves_the_default_numbers_unchanged(tmp_path, capsys):
             assert plain[key] == budget[key], key
     for p, b in zip(plain["parameters"], budget["parameters"], strict=True):
         assert {k: b[k] for k in p} == p
-        # The fit part: the spread-based error inflated to explain the residuals (chi^2 > 1 here:
-        # synthetic noise of 2e-5 / 1e-4 m against the spread of its 100 images).
+        # The fit part: the spread-based error times sqrt(c), c = max(1, chi^2) of the weighted fit.
         c = budget["uncertainty"]["fit_covariance_inflation"]
-        assert c == max(1.0, budget["chi2_per_dof"])
+        assert c >= 1.0
         assert b["std_error_fit"] == pytest.approx(b["std_error"] * c**0.5, rel=1e-12)
         assert b["std_error_total"] ** 2 == pytest.approx(
             b["std_error_fit"] ** 2 + b["std_error_camera"] ** 2 + b["std_error_radius"] ** 2)
@@ -234,11 +233,31 @@ def test_camera_report_correlation_is_read_and_checked(tmp_path):
         camera_correlation_from_report(path)
 
 
-@pytest.mark.parametrize("chi2, factor", [(0.4, 1.0), (1.0, 1.0), (7.4, 7.4), (None, 1.0),
-                                          (float("nan"), 1.0)])
-def test_fit_inflation_explains_the_residuals_and_never_shrinks(chi2, factor):
+@pytest.mark.parametrize("chi2, weights, factor", [(0.4, "spread", 1.0), (1.0, "spread", 1.0),
+                                                   (7.4, "spread", 7.4), (None, "spread", 1.0),
+                                                   (float("nan"), "spread", 1.0), (7.4, "none", 1.0)])
+def test_fit_inflation_never_shrinks_and_needs_the_weighted_fit(chi2, weights, factor):
     from types import SimpleNamespace
 
     from calibration.uncertainty import fit_inflation
 
-    assert fit_inflation(SimpleNamespace(extra={"chi2_per_dof": chi2})) == factor
+    assert fit_inflation(SimpleNamespace(extra={"chi2_per_dof": chi2, "weights": weights})) == factor
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fit_inflation_measures_a_pose_to_pose_error_the_spread_misses(seed):
+    """Pure image noise: chi^2 per dof ~1, no inflation. A further per-pose error of 2x the
+    mean's noise (what the spread of a pose's images cannot see): chi^2 ~ 1 + 2^2 = 5."""
+    from calibration.uncertainty import fit_inflation
+
+    sigma = np.array([2e-5, 2e-5, 1e-4])  # per frame (m): depth 5x noisier, as the vision's
+    m = 100
+    data = synthetic_data(DeltaParams.table1(), pose_set(60, 2).q, DEFAULT_BALL, np.random.default_rng(seed),
+                          sigma_c=sigma, n_images=m)
+    nominal = DeltaParams.nominal()
+    # chi^2 per dof over 3 x 60 - 15 = 165 dof: sd sqrt(2 / 165) = 0.11 relative, so 1.35 and
+    # [3.5, 6.5] are ~3 sd and ~3 sd (of the inflated value's own scatter, measured 3.8-5.5).
+    assert fit_inflation(solve(data, nominal, weights="spread")) <= 1.35
+    extra = np.random.default_rng(100 + seed).normal(size=data.c.shape) * 2 * sigma / np.sqrt(m)
+    biased = dataclasses.replace(data, c=data.c + extra)
+    assert 3.5 <= fit_inflation(solve(biased, nominal, weights="spread")) <= 6.5
