@@ -133,7 +133,7 @@ def test_calibrate_camera_workflow_meets_its_figures():
     corr = rep["correlation"]
     assert corr["names"] == ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"]
     np.testing.assert_allclose(np.diag(corr["matrix"]), 1.0)
-    np.testing.assert_array_equal(run.correlation, np.array(corr["matrix"]))
+    np.testing.assert_array_equal(run.correlation, np.array(corr["matrix"]))  # the same array, indexed
 
 
 def test_a_corner_without_a_saddle_is_refused_not_moved_anywhere():

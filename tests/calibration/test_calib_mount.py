@@ -10,6 +10,7 @@ import json
 import numpy as np
 import pytest
 from calib_fakes import pose_set
+from tolerances import assert_close_ulps
 
 from calibration import model
 from calibration.observability import MOUNT_STUDY, analyse
@@ -39,7 +40,8 @@ def _data(angles=ANGLES, n=60, rng=None, **noise):
 def test_rotate_increments_is_the_true_mount_and_identity_at_zero():
     d = _data()
     Pi = d.increments()
-    np.testing.assert_array_equal(model.rotate_increments(Pi, np.eye(3), np.zeros(3)), Pi)
+    # A different path (two 3x3 products through BLAS) to the same numbers: 4 ulps.
+    assert_close_ulps(model.rotate_increments(Pi, np.eye(3), np.zeros(3)), Pi, 4)
     # Through the true rotation the increments are the platform's true displacements.
     q = d.q
     P = fk(DeltaParams.table1(), q)

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from tolerances import assert_close_ulps
 
 from delta.asbuilt import AS_BUILT_BALL_RADIUS, AS_BUILT_CAMERA, AsBuilt, rotation_xyz
 from delta.camera import BALL_RADIUS, CAMERA_FIELDS, Camera
@@ -46,7 +47,7 @@ def test_rotation_order_is_x_then_y_then_z():
     Rz = rotation_xyz((0, 0, a[2]))
     np.testing.assert_allclose(rotation_xyz(a), Rx @ Ry @ Rz, atol=1e-15)
     assert Rx[2, 1] > 0  # right-handed about x
-    assert np.array_equal(rotation_xyz((0, 0, 0)), np.eye(3))
+    assert_close_ulps(rotation_xyz((0, 0, 0)), np.eye(3), 4)  # products of cos/sin: 4 ulps
 
 
 @pytest.mark.parametrize("extra, match", [

@@ -69,6 +69,7 @@ def test_ideal_camera_robot_is_todays_world():
     b = WorldConfig.from_as_built(AsBuilt.ideal(TRUTH.params))
     for name in ("camera", "ball_radius", "mount_rotation", "mount_deviation"):
         assert getattr(a, name) == getattr(b, name)
+    # Equal fields through the same property: the same path, so bit-identical.
     assert np.array_equal(a.true_mount.R_robot_cam, b.true_mount.R_robot_cam)
 
 

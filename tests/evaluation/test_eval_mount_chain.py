@@ -8,6 +8,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from tolerances import assert_close_ulps
 
 import evaluation.reproduce as reproduce_mod
 from calibration.uncertainty import CAMERA_PARAMS
@@ -27,9 +28,10 @@ def test_sim_robot_reports_the_onboard_mount_and_the_truth_keeps_the_true_one():
     cfg = WorldConfig.from_as_built(TRUTH, render=False, onboard_mount_rotation=IDENTIFIED)
     with World(cfg) as world:
         design = cfg.mount.R_robot_cam
-        np.testing.assert_array_equal(world.robot.mount.R_robot_cam, design @ rotation_xyz(IDENTIFIED))
-        np.testing.assert_array_equal(world.robot.mount.offset, cfg.mount.offset)  # design offset
-        np.testing.assert_array_equal(world.truth.mount.R_robot_cam, design @ TRUTH.R_mount_deviation)
+        # The world composes the rotations its own way: 3x3 products, 8 ulps.
+        assert_close_ulps(world.robot.mount.R_robot_cam, design @ rotation_xyz(IDENTIFIED), 8)
+        np.testing.assert_array_equal(world.robot.mount.offset, cfg.mount.offset)  # design offset, passed on
+        assert_close_ulps(world.truth.mount.R_robot_cam, design @ TRUTH.R_mount_deviation, 8)
     # Unset: the software keeps the design mount, bit for bit.
     plain = WorldConfig.from_as_built(TRUTH)
     assert plain.onboard_mount is plain.mount
