@@ -55,6 +55,7 @@ import re
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.optimize import brentq
 
 from delta.camera import CAMERA_PERIOD
 from delta.interfaces import Frame, Window
@@ -266,9 +267,14 @@ class FaultInjector:
         self._pending = False  # a late frame was delivered: the next exposure is due now
         self._done: set[int] = set()  # one-off faults already applied (by position)
         self._logged: set[tuple[int, str]] = set()
+        # Looked up per physics step and per frame: grouped once here, not filtered each time.
+        self._by_kind: dict[str, list[tuple[int, Fault]]] = {}
+        for i, f in enumerate(self.faults):
+            self._by_kind.setdefault(f.kind, []).append((i, f))
 
     def of(self, kind: str) -> list[tuple[int, Fault]]:
-        return [(i, f) for i, f in enumerate(self.faults) if f.kind == kind]
+        """The faults of one kind with their positions in ``faults`` (do not modify the list)."""
+        return self._by_kind.get(kind, [])
 
     def _note(self, i: int, t: float, what: str, once: str = "") -> None:
         if once:
@@ -429,7 +435,7 @@ def occluder_pose(eye, R_wc, ball, radius: float, frac: float, at: float):
 
     The plate is normal to the line of sight, ``at`` x the ball's distance
     from the eye; its edge is a straight line across the ball's cone, placed
-    (by bisection on :func:`covered_fraction`) so that the part of the disc
+    (a root of :func:`covered_fraction` by Brent's method) so that the part of the disc
     beyond it has area fraction ``frac``; it extends from there across the
     camera's +x side.
     """
@@ -442,14 +448,14 @@ def occluder_pose(eye, R_wc, ball, radius: float, frac: float, at: float):
     ey = np.cross(ez, ex)
     s = at * d
     rho = s * math.tan(math.asin(min(radius / d, 0.999)))
-    lo, hi = -1.0, 1.0  # covered_fraction falls from 1 to 0 over u in [-1, 1]
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if covered_fraction(mid) > frac:
-            lo = mid
-        else:
-            hi = mid
-    edge = -0.5 * (lo + hi) * rho  # the plate covers x < edge (its side towards -x)
+    # covered_fraction falls from 1 to 0 over u in [-1, 1]; frac at the ends is the end itself.
+    if frac >= 1.0:
+        u = -1.0
+    elif frac <= 0.0:
+        u = 1.0
+    else:
+        u = brentq(lambda x: covered_fraction(x) - frac, -1.0, 1.0, xtol=1e-15)
+    edge = -u * rho  # the plate covers x < edge (its side towards -x)
     half = 3.0 * rho
     centre = eye + ez * s + ex * (edge - half)
     R = np.column_stack([ex, ey, ez])
