@@ -195,6 +195,16 @@ def checked_correlation(matrix) -> np.ndarray:
     return rho
 
 
+def camera_block(matrix: np.ndarray, names) -> np.ndarray:
+    """The :data:`CAMERA_PARAMS` block of a correlation matrix over ``names`` (a superset), checked.
+
+    A marginal correlation is the sub-block: fitted intrinsics beyond these (k3) simply drop out.
+    """
+    names = list(names)
+    idx = [names.index(n) for n in CAMERA_PARAMS]
+    return checked_correlation(np.asarray(matrix, dtype=float)[np.ix_(idx, idx)])
+
+
 def camera_correlation_from_report(path) -> np.ndarray | None:
     """``correlation`` of a camera report over :data:`CAMERA_PARAMS`, or None if it has none.
 
@@ -220,8 +230,7 @@ def camera_correlation_from_report(path) -> np.ndarray | None:
         if full.shape != (len(names), len(names)):
             raise UncertaintyInputError(f"camera report: correlation.matrix must be "
                                         f"{len(names)}x{len(names)}, got shape {full.shape}")
-        idx = [names.index(n) for n in CAMERA_PARAMS]
-        return checked_correlation(full[np.ix_(idx, idx)])
+        return camera_block(full, names)
 
     return load_json_file(path, parse, UncertaintyInputError, "camera report")
 

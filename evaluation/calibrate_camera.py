@@ -31,7 +31,7 @@ import numpy as np
 
 from calibration.camera import DEFAULT_FLAGS, STD_NAMES, CameraFit, calibrate_views, detect_corners
 from calibration.camera_covariance import correlation, fixed_intrinsics, intrinsic_covariance
-from calibration.uncertainty import CAMERA_PARAMS
+from calibration.uncertainty import camera_block
 from delta.asbuilt import AsBuilt, rotation_xyz
 from delta.camera import Camera
 from delta.errors import RobotenisError, UnreachablePoseError
@@ -200,9 +200,8 @@ def calibrate_camera(config: CameraCalibrationConfig) -> CameraCalibrationRun:
                                      "its diagonal reproduces the std column"}
     report["timings_s"] = {"render": t_render, "detect": t_detect, "calibrate": t_fit,
                            "total": time.perf_counter() - t0}
-    idx = [names.index(n) for n in CAMERA_PARAMS]
     return CameraCalibrationRun(camera=fit.camera, fit=fit, report=report,
-                                correlation=rho[np.ix_(idx, idx)])
+                                correlation=camera_block(rho, names))
 
 
 def _report(config: CameraCalibrationConfig, fit: CameraFit, n_views: int) -> dict:
